@@ -29,14 +29,15 @@ def _config(tmp_path, **over):
     return p
 
 
-def _train(cfg, out, *extra, **kw):
+def _train(cfg, out, *extra, progress=False, **kw):
+    flags = [] if progress else ["--no-progress"]
     return subprocess.run([sys.executable, str(ROOT / "train" / "ppo.py"), "--config", str(cfg), "--out", str(out),
-                           "--no-progress", *extra], capture_output=True, text=True, **kw)
+                           *flags, *extra], capture_output=True, text=True, **kw)
 
 
 def test_train_save_load_evaluate_smoke(tmp_path):
     out = tmp_path / "run"
-    r = _train(_config(tmp_path), out)
+    r = _train(_config(tmp_path), out, progress=True)  # the default command, progress bar included
     assert r.returncode == 0, r.stderr[-3000:]
     for name in ("model.zip", "vecnormalize.pkl", "learning_curve.png", "final_eval.json", "best_rollout.rrd",
                  "eval/evaluations.npz", "config.yaml"):
@@ -105,3 +106,21 @@ def test_sigint_saves_a_final_checkpoint_sigterm_keeps_the_last_and_resume_conti
     assert "resuming" in r.stdout
     res = json.loads((out / "final_eval.json").read_text())
     assert res["training"]["timesteps"] >= before + 1024
+
+
+def test_eval_env_replaces_env_arguments_for_evaluation(tmp_path):
+    sys.path.insert(0, str(ROOT / "train"))
+    import evaluate as ev
+    import ppo
+
+    cfg_path = _config(tmp_path, env={**TINY["env"], "slope_deg": [0.0, 2.5]}, eval_env={"slope_deg": 0.0})
+    cfg = ppo.load_config(cfg_path)
+    assert ppo.eval_env_kwargs(cfg)["slope_deg"] == 0.0 and cfg["env"]["slope_deg"] == [0.0, 2.5]
+    assert ev._env_kwargs(cfg_path)["slope_deg"] == 0.0
+    bad = _config(tmp_path, eval_env=[1, 2])
+    try:
+        ppo.load_config(bad)
+    except SystemExit as exc:
+        assert "eval_env is a mapping" in str(exc)
+    else:
+        raise AssertionError("a non-mapping eval_env was accepted")

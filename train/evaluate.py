@@ -38,7 +38,7 @@ SEED0 = 1000
 def _env_kwargs(config: str | Path | None, action_mode: str | None = None) -> dict:
     root = Path(__file__).resolve().parents[1]
     cfg = yaml.safe_load(Path(config or root / "configs" / "train" / "hip_level.yaml").read_text())
-    kw = dict(cfg["env"])
+    kw = {**cfg["env"], **(cfg.get("eval_env") or {})}  # evaluation replacements, as train/ppo.py
     if "damping_bounds" in kw:
         kw["damping_bounds"] = tuple(kw["damping_bounds"])
     if action_mode:

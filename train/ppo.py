@@ -26,7 +26,7 @@ import numpy as np  # noqa: E402
 import yaml  # noqa: E402
 
 CONFIG_KEYS = {"name", "env", "max_episode_steps", "n_envs", "seed", "total_timesteps", "normalize", "ppo", "eval",
-               "checkpoint"}
+               "checkpoint", "eval_env"}
 
 
 def load_config(path: str | Path) -> dict:
@@ -47,9 +47,19 @@ def load_config(path: str | Path) -> dict:
     cfg.setdefault("normalize", {})
     cfg.setdefault("eval", {"freq_steps": 25_000, "episodes": 5})
     cfg.setdefault("checkpoint", {"freq_steps": 50_000})
-    if "damping_bounds" in cfg["env"]:
-        cfg["env"]["damping_bounds"] = tuple(cfg["env"]["damping_bounds"])
+    cfg.setdefault("eval_env", {})
+    if not isinstance(cfg["eval_env"], dict):
+        raise SystemExit(f"{path}: eval_env is a mapping of env arguments that replace env's for evaluation")
+    for kw in (cfg["env"], cfg["eval_env"]):
+        if "damping_bounds" in kw:
+            kw["damping_bounds"] = tuple(kw["damping_bounds"])
     return cfg
+
+
+def eval_env_kwargs(cfg: dict) -> dict:
+    """The env arguments of evaluation: ``env`` with ``eval_env``'s replacements (for
+    example training on a range of slopes and evaluating on level ground)."""
+    return {**cfg["env"], **cfg.get("eval_env", {})}
 
 
 def make_env_fn(env_kwargs: dict, max_episode_steps: int, rank: int, seed: int, monitor_dir: Path | None):
@@ -66,15 +76,16 @@ def make_env_fn(env_kwargs: dict, max_episode_steps: int, rank: int, seed: int, 
         from amputee_gym.env import AmputeeWalkEnv
 
         env = gym.wrappers.TimeLimit(AmputeeWalkEnv(**env_kwargs), max_episode_steps=max_episode_steps)
-        if monitor_dir is not None:
-            env = Monitor(env, str(monitor_dir / f"env_{rank}"), info_keywords=("distance_m",))
+        env = Monitor(env, str(monitor_dir / f"env_{rank}") if monitor_dir is not None else None,
+                      info_keywords=("distance_m",))
         env.reset(seed=seed + rank)
         return env
 
     return _init
 
 
-def build_vec_env(cfg: dict, out: Path | None, seed_offset: int = 0, n_envs: int | None = None):
+def build_vec_env(cfg: dict, out: Path | None, seed_offset: int = 0, n_envs: int | None = None,
+                  env_kwargs: dict | None = None):
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     n = n_envs or int(cfg["n_envs"])
@@ -82,7 +93,7 @@ def build_vec_env(cfg: dict, out: Path | None, seed_offset: int = 0, n_envs: int
     if out is not None:
         mon = out / "monitor"
         mon.mkdir(parents=True, exist_ok=True)
-    fns = [make_env_fn(cfg["env"], cfg["max_episode_steps"], i, int(cfg["seed"]) + seed_offset, mon) for i in range(n)]
+    fns = [make_env_fn(cfg["env"] if env_kwargs is None else env_kwargs, cfg["max_episode_steps"], i, int(cfg["seed"]) + seed_offset, mon) for i in range(n)]
     return SubprocVecEnv(fns) if n > 1 else DummyVecEnv(fns)
 
 
@@ -195,7 +206,7 @@ def main(argv: list[str] | None = None) -> int:
     set_random_seed(seed)
     venv = build_vec_env(cfg, out)
     norm = dict(cfg["normalize"])
-    eval_env = build_vec_env(cfg, None, seed_offset=10_000, n_envs=1)
+    eval_env = build_vec_env(cfg, None, seed_offset=10_000, n_envs=1, env_kwargs=eval_env_kwargs(cfg))
     resumed = last_checkpoint(out) if args.resume else None
     if args.resume and resumed is None:
         raise SystemExit(f"--resume {out}: no checkpoint found in {out / 'checkpoints'}")
