@@ -14,10 +14,10 @@ G = 9.81
 H_TOL = 1e-9  # constraint residual bound [m] for every run
 
 
-def _pendulum_run(theta0_deg, dt, alpha, duration, formulation="reduced"):
+def _pendulum_run(theta0_deg, dt, alpha, duration, formulation="reduced", newton="auto"):
     m = load_model("pendulum", placing={"ref": {"node": "a"},
                                         "chain": [{"element": "bar", "from": "a", "angle_deg": theta0_deg}]})
-    sim = Simulator(m, Settings(dt=dt, alpha=alpha), formulation=formulation)
+    sim = Simulator(m, Settings(dt=dt, alpha=alpha, newton=newton), formulation=formulation)
     sim.reset()
     out = sim.run(duration)
     th = out["q"][:, sim.cs.index("c", "theta")]
@@ -31,11 +31,15 @@ def _pendulum_ode(theta0, t_eval):
     return sol.y[0]
 
 
-@pytest.mark.parametrize("alpha", [0.0, -0.05])
-def test_large_amplitude_pendulum_matches_the_ode_and_the_elliptic_period(alpha):
-    out, th = _pendulum_run(170.0, 1e-3, alpha, 10.0)
+@pytest.mark.parametrize("alpha, formulation, newton", [(0.0, "reduced", "auto"), (-0.05, "reduced", "auto"),
+                                                        (-0.05, "full", "simplified")])
+def test_large_amplitude_pendulum_matches_the_ode_and_the_elliptic_period(alpha, formulation, newton):
+    # the last case: absolute coordinates with simplified Newton (factors kept across iterations)
+    out, th = _pendulum_run(170.0, 1e-3, alpha, 10.0, formulation, newton)
     ref = _pendulum_ode(math.radians(170.0), out["t"])
-    assert np.abs(th - ref).max() < 1e-4
+    # the absolute-coordinate form is another O(h²) discretisation: 1.09e-4 rad after
+    # 10 s at 1 ms, with full and simplified Newton alike (they agree to 1e-11)
+    assert np.abs(th - ref).max() < (1e-4 if formulation == "reduced" else 1.5e-4)
     assert out["h_res"].max() < H_TOL
     # period from successive upward zero crossings of θ, linearly interpolated
     t = out["t"]
@@ -216,8 +220,9 @@ def _four_bar_closed_form(theta1, C_prev):
     return B, C
 
 
-def test_four_bar_follows_closed_form_kinematics():
-    sim = Simulator(load_model("four_bar"), Settings(dt=1e-3))
+@pytest.mark.parametrize("formulation, newton", [("reduced", "auto"), ("full", "full"), ("full", "simplified")])
+def test_four_bar_follows_closed_form_kinematics(formulation, newton):
+    sim = Simulator(load_model("four_bar"), Settings(dt=1e-3, newton=newton), formulation=formulation)
     s = sim.reset()
     out = sim.run(3.0)
     cs = sim.cs
@@ -293,6 +298,15 @@ def test_newton_failure_cuts_then_raises_naming_time_and_step():
     assert "t = 0 s" in msg and "h = 0.0025 s" in msg and "residual" in msg
     assert sim.state.t == s0.t and np.all(np.isfinite(sim.state.z))
     assert [e.kind for e in sim.events] == ["step_cut", "step_cut"]
+
+
+def test_newton_setting_is_checked_and_auto_picks_by_size():
+    with pytest.raises(ValueError, match="newton = 'modified'; valid"):
+        Settings(newton="modified")
+    st = Settings()
+    assert not st.simplified_for(18) and st.simplified_for(206)
+    assert Settings(newton="full").simplified_for(206) is False
+    assert Settings(newton="simplified").simplified_for(3) is True
 
 
 def test_compiled_step_matches_the_python_reference():

@@ -35,8 +35,12 @@ class _Printer(C99CodePrinter):
         return super()._print_Pow(expr)
 
 
-def c_function(name: str, args: Sequence[tuple[str, Sequence[sp.Symbol]]], outputs: Sequence[sp.Expr]) -> str:
-    """One C function ``void name(const double *arg…, double *out)`` with cse."""
+def c_function(name: str, args: Sequence[tuple[str, Sequence[sp.Symbol]]], outputs: Sequence[sp.Expr],
+               write_zeros: bool = True) -> str:
+    """One C function ``void name(const double *arg…, double *out)`` with cse.
+
+    With ``write_zeros=False`` the structurally zero outputs are not written: the
+    caller zeroes ``out`` once (the full formulation's matrices are mostly zeros)."""
     printer = _Printer()
     sig = ", ".join([f"const double *{a}" for a, _ in args] + ["double *out"])
     lines = [f"void {name}({sig}) {{"]
@@ -50,10 +54,22 @@ def c_function(name: str, args: Sequence[tuple[str, Sequence[sp.Symbol]]], outpu
     for i, e in enumerate(reduced):
         if e != 0:
             lines.append(f"  out[{i}] = {printer.doprint(e)};")
-        else:
+        elif write_zeros:
             lines.append(f"  out[{i}] = 0.0;")
     lines.append("}")
     return "\n".join(lines) + "\n"
+
+
+def sparsity_pattern(name: str, entries: Sequence[sp.Expr], n_cols: int) -> str:
+    """C definitions of the structurally nonzero entries of a row-major matrix:
+    ``NNZ_name`` and ``name_R``, ``name_C`` (row and column of each)."""
+    idx = [i for i, e in enumerate(entries) if sp.sympify(e) != 0]
+    rows = ", ".join(str(i // n_cols) for i in idx) or "0"
+    cols = ", ".join(str(i % n_cols) for i in idx) or "0"
+    size = max(len(idx), 1)
+    return (f"#define NNZ_{name} {len(idx)}\n"
+            f"static const int {name}_R[{size}] = {{{rows}}};\n"
+            f"static const int {name}_C[{size}] = {{{cols}}};\n")
 
 
 def compile_shared(source: str, workdir: Path, stem: str = "kernels") -> Path:

@@ -29,8 +29,11 @@ import numpy as np
 from ..model.model import Model
 from . import codegen
 
-GENERATOR_VERSION = "5"
+GENERATOR_VERSION = "6"
 STEP_SOURCE = Path(__file__).with_name("hht_step.c")
+# read once at import, so that a process keeps building and keying the step its own
+# ctypes signatures were written for, even if the file is edited while it runs
+STEP_TEXT = STEP_SOURCE.read_text()
 
 
 def cache_root() -> Path:
@@ -52,7 +55,7 @@ def cache_root() -> Path:
 def cache_key(model: Model, formulation: str) -> str:
     blob = json.dumps({"model": model.equation_hash(), "formulation": formulation,
                        "generator": GENERATOR_VERSION, "cflags": codegen.CFLAGS,
-                       "step": hashlib.sha256(STEP_SOURCE.read_bytes()).hexdigest()}, sort_keys=True)
+                       "step": hashlib.sha256(STEP_TEXT.encode()).hexdigest()}, sort_keys=True)
     return hashlib.sha256(blob.encode()).hexdigest()[:20]
 
 
@@ -113,11 +116,11 @@ class CompiledSystem:
         fns = codegen.load_functions(so_path, ["dyn", "aux", "phi"], {"dyn": 5, "aux": 3, "phi": 2})
         self._fns = fns
         step = fns["_lib"].hht_solve
-        step.argtypes = [ctypes.c_void_p] * 7 + [ctypes.c_int] + [ctypes.c_void_p] * 9
+        step.argtypes = [ctypes.c_void_p] * 7 + [ctypes.c_int] + [ctypes.c_void_p] * 10
         step.restype = ctypes.c_int
         self._step = step
         run = fns["_lib"].hht_run
-        run.argtypes = [ctypes.c_int, ctypes.c_void_p, ctypes.c_int] + [ctypes.c_void_p] * 10 + [ctypes.c_int, ctypes.c_void_p, ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p]
+        run.argtypes = [ctypes.c_int, ctypes.c_void_p, ctypes.c_int] + [ctypes.c_void_p] * 10 + [ctypes.c_int, ctypes.c_void_p, ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]
         run.restype = ctypes.c_int
         self._run = run
         n, m, nq, nu = self.n, self.m, self.nq, len(self.unilateral_names)
@@ -145,10 +148,15 @@ class CompiledSystem:
         # buffers of the compiled HHT step
         nn = max(n, 1)
         self._st_in = [np.zeros(nn), np.zeros(nn), np.zeros(nn), np.zeros(nn), np.zeros(nn * nn),
-                       np.zeros(max(len(self.param_names), 1)), np.zeros(max(m, 1), dtype=np.int32), np.zeros(6)]
+                       np.zeros(max(len(self.param_names), 1)), np.zeros(max(m, 1), dtype=np.int32), np.zeros(8)]
         self._st_out = [np.zeros(nn), np.zeros(nn), np.zeros(nn), np.zeros(max(m, 1)), np.zeros(nn),
                         np.zeros(nn * nn), np.zeros(2), np.zeros(2 * nq + 4 + 2 * nu)]
-        self._st_ptr = [b.ctypes.data for b in self._st_in] + [b.ctypes.data for b in self._st_out]
+        # the compiled step's workspace (dyn outputs and Newton matrix), kept all zero
+        # between calls; like the buffers above it makes one CompiledSystem's steps
+        # non-reentrant (one thread at a time)
+        self._work = np.zeros(4 * nn * nn + nn + 2 * max(m, 1) + max(m, 1) * nn + (nn + m) ** 2)
+        self._st_ptr = [b.ctypes.data for b in self._st_in] + [b.ctypes.data for b in self._st_out] \
+            + [self._work.ctypes.data]
 
     # ---- parameters --------------------------------------------------------------------
     def rows_for(self, active: frozenset[str]) -> np.ndarray:
@@ -205,7 +213,8 @@ class CompiledSystem:
     def hht_solve(self, z: np.ndarray, zd: np.ndarray, zdd: np.ndarray, g_n: np.ndarray, M_n: np.ndarray,
                   p: np.ndarray, rows: np.ndarray, settings: tuple, a0: np.ndarray, lam0: np.ndarray):
         """The compiled HHT-Newton step (``hht_step.c``). ``settings`` is
-        ``(h, alpha, tol_q, tol_h, tol_r, max_iter)``. Returns
+        ``(h, alpha, tol_q, tol_h, tol_r, max_iter, unused, simplified)``, the last 1 for
+        simplified Newton (factors kept while the corrections contract), 0 for full. Returns
         ``(code, z1, zd1, a, lam, g1, M1, iterations, residual, aux)``; code 0 is converged
         and ``aux`` is :meth:`aux` at the new state."""
         n, m = self.n, self.m
@@ -224,7 +233,7 @@ class CompiledSystem:
         o[3][:m] = lam0
         P = self._st_ptr
         code = self._step(P[0], P[1], P[2], P[3], P[4], P[5], P[6], na, P[7], P[8], P[9], P[10], P[11], P[12],
-                          P[13], P[14], P[15])
+                          P[13], P[14], P[15], P[16])
         aux = self._aux_dict(o[7]) if code == 0 else None
         if aux is not None:
             aux["raw"] = o[7].copy()
@@ -243,7 +252,7 @@ class CompiledSystem:
         self._run(int(n_steps), r.ctypes.data, len(rows), st.ctypes.data, p.ctypes.data, z.ctypes.data,
                   zd.ctypes.data, zdd.ctypes.data, lam.ctypes.data, g.ctypes.data, Mn.ctypes.data, aux.ctypes.data,
                   ledger.ctypes.data, len(uni) // 3, uni.ctypes.data, len(feet) // 4, feet.ctypes.data,
-                  info.ctypes.data)
+                  info.ctypes.data, self._work.ctypes.data)
         return int(info[0]), int(info[1]), int(info[2]), float(info[3])
 
     def aux(self, z: np.ndarray, zd: np.ndarray, p: np.ndarray) -> dict[str, np.ndarray | float]:
@@ -313,13 +322,19 @@ def _build(model: Model, formulation: str, out_dir: Path, say: Callable[[str], N
     nq = len(sysm.phi)
     src = (f"#define NZ {n}\n#define NM {len(sysm.rows)}\n"
            f"#define NAUX {2 * nq + 4 + 2 * len(model.unilateral)}\n\n")
+    newton = [sp.sympify(a) != 0 or sp.sympify(b) != 0 or sp.sympify(c) != 0 or sp.sympify(d) != 0
+              for a, b, c, d in zip(sysm.M, sysm.Ct, sysm.Kf, sysm.Km)]
+    src += codegen.sparsity_pattern("MPAT", list(sysm.M), n)
+    src += codegen.sparsity_pattern("JPAT", [1 if x else 0 for x in newton], n)
+    src += codegen.sparsity_pattern("BPAT", list(sysm.B), n) + "\n"
+    # dyn leaves structural zeros unwritten: its callers zero the output once
     src += codegen.c_function("dyn", [("z", sysm.z), ("zd", sysm.zd), ("zdd", sysm.zdd), ("lam", sysm.lam),
-                                     ("p", p_syms)], dyn_out)
+                                     ("p", p_syms)], dyn_out, write_zeros=False)
     aux_out = list(sysm.phi) + list(sysm.Phi * sp.Matrix(sysm.zd)) + [sysm.V, sysm.P_diss, sysm.P_act, sysm.P_hyd] \
         + list(sysm.H) + list(sysm.Hd)
     src += codegen.c_function("aux", [("z", sysm.z), ("zd", sysm.zd), ("p", p_syms)], aux_out)
     src += codegen.c_function("phi", [("z", sysm.z), ("p", p_syms)], list(sysm.Phi))
-    src += "\n" + STEP_SOURCE.read_text()
+    src += "\n" + STEP_TEXT
     say(f"compiling {len(src) // 1024} KiB of C")
     codegen.compile_shared(src, out_dir)
     return {

@@ -10,26 +10,28 @@
  * Newton matrix [M_{n+1} - w M_n + gamma h Ct + beta h^2 (Kf + Km), B_a^T; B_a, 0].
  */
 
+#include <string.h>
+
 #define NT (NZ + NM)
 #define DYN_SIZE (4 * NZ * NZ + NZ + NM + NM * NZ)
 
-static int lu_solve(int n, double *A, double *b) {
-  /* Gaussian elimination with partial pivoting, A (n x n, row-major) overwritten.
-   * Row updates touch only the pivot row's nonzero columns: the full (absolute
-   * coordinate) formulation's Newton matrix is very sparse, the reduced one dense. */
+static int lu_factor(int n, double *A, int *piv) {
+  /* LU with partial pivoting, in place (row-major): U on and above the diagonal, the
+   * multipliers of L below it, row k swapped with piv[k]. Row updates touch only the
+   * pivot row's nonzero columns: the full (absolute-coordinate) formulation's Newton
+   * matrix is very sparse, the reduced one dense. */
   int nz[NT > 0 ? NT : 1];
   for (int k = 0; k < n; k++) {
-    int piv = k;
+    int p = k;
     double best = fabs(A[k * n + k]);
     for (int i = k + 1; i < n; i++) {
       double v = fabs(A[i * n + k]);
-      if (v > best) { best = v; piv = i; }
+      if (v > best) { best = v; p = i; }
     }
     if (!(best > 1e-300)) return 1;
-    if (piv != k) {
-      for (int j = 0; j < n; j++) { double t = A[k * n + j]; A[k * n + j] = A[piv * n + j]; A[piv * n + j] = t; }
-      double t = b[k]; b[k] = b[piv]; b[piv] = t;
-    }
+    piv[k] = p;
+    if (p != k)
+      for (int j = 0; j < n; j++) { double t = A[k * n + j]; A[k * n + j] = A[p * n + j]; A[p * n + j] = t; }
     int cnt = 0;
     for (int j = k + 1; j < n; j++) if (A[k * n + j] != 0.0) nz[cnt++] = j;
     double inv = 1.0 / A[k * n + k];
@@ -37,34 +39,98 @@ static int lu_solve(int n, double *A, double *b) {
       double l = A[i * n + k];
       if (l == 0.0) continue;
       l *= inv;
-      A[i * n + k] = 0.0;
+      A[i * n + k] = l;
       double *Ai = A + i * n, *Ak = A + k * n;
       for (int c = 0; c < cnt; c++) { int j = nz[c]; Ai[j] -= l * Ak[j]; }
-      b[i] -= l * b[k];
     }
-  }
-  for (int i = n - 1; i >= 0; i--) {
-    double s = b[i];
-    for (int j = i + 1; j < n; j++) s -= A[i * n + j] * b[j];
-    b[i] = s / A[i * n + i];
   }
   return 0;
 }
 
+/* The factors of lu_factor, compressed: L by columns, U by rows (nonzeros only). */
+typedef struct {
+  int n;
+  int piv[NT > 0 ? NT : 1];
+  int lp[NT + 1], up[NT + 1];          /* column starts of L, row starts of U */
+  int li[NT * NT > 0 ? NT * NT : 1];   /* row of each L entry */
+  int ui[NT * NT > 0 ? NT * NT : 1];   /* column of each strictly-upper U entry */
+  double lv[NT * NT > 0 ? NT * NT : 1], uv[NT * NT > 0 ? NT * NT : 1], dinv[NT > 0 ? NT : 1];
+} Factors;
+
+static void lu_compress(int n, const double *A, const int *piv, Factors *F) {
+  F->n = n;
+  int c = 0;
+  for (int k = 0; k < n; k++) {
+    F->piv[k] = piv[k];
+    F->lp[k] = c;
+    for (int i = k + 1; i < n; i++) { double v = A[i * n + k]; if (v != 0.0) { F->li[c] = i; F->lv[c++] = v; } }
+  }
+  F->lp[n] = c;
+  c = 0;
+  for (int i = 0; i < n; i++) {
+    F->up[i] = c;
+    F->dinv[i] = 1.0 / A[i * n + i];
+    for (int j = i + 1; j < n; j++) { double v = A[i * n + j]; if (v != 0.0) { F->ui[c] = j; F->uv[c++] = v; } }
+  }
+  F->up[n] = c;
+}
+
+static void lu_clear(const Factors *F, double *A) {
+  /* zero the entries lu_compress found nonzero, leaving A all zero */
+  const int n = F->n;
+  for (int k = 0; k < n; k++) {
+    for (int e = F->lp[k]; e < F->lp[k + 1]; e++) A[F->li[e] * n + k] = 0.0;
+    for (int e = F->up[k]; e < F->up[k + 1]; e++) A[k * n + F->ui[e]] = 0.0;
+    A[k * n + k] = 0.0;
+  }
+}
+
+static void lu_apply(const Factors *F, double *b) {
+  /* b <- A^{-1} b. The row swaps moved whole rows, multipliers included (P A = L U):
+   * all swaps first, then the two triangular solves over the nonzeros. */
+  const int n = F->n;
+  for (int k = 0; k < n; k++)
+    if (F->piv[k] != k) { double t = b[k]; b[k] = b[F->piv[k]]; b[F->piv[k]] = t; }
+  for (int k = 0; k < n; k++) {
+    double bk = b[k];
+    if (bk != 0.0)
+      for (int e = F->lp[k]; e < F->lp[k + 1]; e++) b[F->li[e]] -= F->lv[e] * bk;
+  }
+  for (int i = n - 1; i >= 0; i--) {
+    double s = b[i];
+    for (int e = F->up[i]; e < F->up[i + 1]; e++) s -= F->uv[e] * b[F->ui[e]];
+    b[i] = s * F->dinv[i];
+  }
+}
+
 /* Returns 0 converged, 1 no convergence in max_iter, 2 singular matrix, 3 non-finite.
- * settings = [h, alpha, tol_q, tol_h, tol_r, max_iter]
+ * settings = [h, alpha, tol_q, tol_h, tol_r, max_iter, (unused here), newton]
+ * newton 0: full Newton, the matrix factorised at every iteration; 1: simplified
+ * Newton, factorised at the first iteration of the step and again only when an
+ * iteration contracts the correction by less than a factor 4 (the same residual
+ * tests decide convergence, so the converged step meets the same tolerances).
  * out_info = [iterations, residual]; aux_out = aux() at the converged state */
 int hht_solve(const double *z_n, const double *zd_n, const double *zdd_n, const double *g_n,
               const double *M_n, const double *p, const int *rows, int na, const double *settings,
               double *z1, double *zd1, double *a, double *lam, double *g1, double *M1, double *out_info,
-              double *aux_out) {
+              double *aux_out, double *work) {
   const double h = settings[0], al = settings[1], tol_q = settings[2], tol_h = settings[3], tol_r = settings[4];
   const int max_iter = (int)settings[5];
+  const int simplified = settings[7] != 0.0;
+  int keep = 0, have_lu = 0;
+  int piv[NT > 0 ? NT : 1], pos[NM > 0 ? NM : 1];
+  Factors F;
+  double dz_prev = 1e300;
+  for (int k = 0; k < NM; k++) pos[k] = -1;
+  for (int k = 0; k < na; k++) pos[rows[k]] = k;
   const double be = (1.0 - al) * (1.0 - al) / 4.0, ga = (1.0 - 2.0 * al) / 2.0, w = al / (1.0 + al);
   const double bh2 = be * h * h;
-  double out[DYN_SIZE > 0 ? DYN_SIZE : 1];
+  /* work: DYN_SIZE + NT*NT doubles, all zero between calls. dyn writes only the
+   * structurally nonzero entries of its part, and the Newton matrix's part is
+   * zeroed again entry by entry after each factorisation (fill-in included). */
+  double *out = work, *J = work + DYN_SIZE;
   double cz[NZ > 0 ? NZ : 1], czd[NZ > 0 ? NZ : 1], r1[NZ > 0 ? NZ : 1];
-  double J[NT * NT > 0 ? NT * NT : 1], rhs[NT > 0 ? NT : 1];
+  double rhs[NT > 0 ? NT : 1];
   const int nt = NZ + na;
   double dz_w = 1e300, res = 1e300;
   for (int i = 0; i < NZ; i++) {
@@ -77,11 +143,16 @@ int hht_solve(const double *z_n, const double *zd_n, const double *zdd_n, const 
     const double *M = out, *f = out + NZ * NZ, *Ct = f + NZ, *Kf = Ct + NZ * NZ, *Km = Kf + NZ * NZ;
     const double *hv = Km + NZ * NZ, *B = hv + NM;
     double sMa = 0.0, sf = 0.0, sg = 0.0, rr = 0.0, hr = 0.0;
+    double Mav[NZ > 0 ? NZ : 1], Btl[NZ > 0 ? NZ : 1];
+    for (int i = 0; i < NZ; i++) { Mav[i] = 0.0; Btl[i] = 0.0; }
+    for (int e = 0; e < NNZ_MPAT; e++) {
+      const int i = MPAT_R[e], j = MPAT_C[e], ij = i * NZ + j;
+      Mav[i] += (M[ij] - w * M_n[ij]) * a[j];
+    }
+    for (int e = 0; e < NNZ_BPAT; e++) Btl[BPAT_C[e]] += B[BPAT_R[e] * NZ + BPAT_C[e]] * lam[BPAT_R[e]];
     for (int i = 0; i < NZ; i++) {
-      double Ma = 0.0, Btl = 0.0;
-      for (int j = 0; j < NZ; j++) Ma += (M[i * NZ + j] - w * M_n[i * NZ + j]) * a[j];
-      for (int k = 0; k < NM; k++) Btl += B[k * NZ + i] * lam[k];
-      g1[i] = f[i] + Btl;
+      const double Ma = Mav[i];
+      g1[i] = f[i] + Btl[i];
       r1[i] = Ma + g1[i] - w * g_n[i];
       if (fabs(Ma) > sMa) sMa = fabs(Ma);
       if (fabs(f[i]) > sf) sf = fabs(f[i]);
@@ -100,20 +171,31 @@ int hht_solve(const double *z_n, const double *zd_n, const double *zdd_n, const 
       return 0;
     }
     if (it == max_iter) break;
-    for (int i = 0; i < nt * nt; i++) J[i] = 0.0;
-    for (int i = 0; i < NZ; i++) {
-      for (int j = 0; j < NZ; j++)
-        J[i * nt + j] = M[i * NZ + j] - w * M_n[i * NZ + j] + ga * h * Ct[i * NZ + j] + bh2 * (Kf[i * NZ + j] + Km[i * NZ + j]);
-      rhs[i] = -r1[i];
-    }
-    for (int k = 0; k < na; k++) {
-      for (int j = 0; j < NZ; j++) {
-        J[(NZ + k) * nt + j] = B[rows[k] * NZ + j];
-        J[j * nt + NZ + k] = B[rows[k] * NZ + j];
+    if (!simplified || !have_lu || !keep) {
+      for (int e = 0; e < NNZ_JPAT; e++) {
+        const int i = JPAT_R[e], j = JPAT_C[e], ij = i * NZ + j;
+        J[i * nt + j] = M[ij] - w * M_n[ij] + ga * h * Ct[ij] + bh2 * (Kf[ij] + Km[ij]);
       }
-      rhs[NZ + k] = -hv[rows[k]] / bh2;
+      for (int e = 0; e < NNZ_BPAT; e++) {
+        const int k = pos[BPAT_R[e]], j = BPAT_C[e];
+        if (k < 0) continue;
+        const double v = B[BPAT_R[e] * NZ + j];
+        J[(NZ + k) * nt + j] = v;
+        J[j * nt + NZ + k] = v;
+      }
+      if (lu_factor(nt, J, piv)) {
+        memset(J, 0, sizeof(double) * nt * nt);
+        out_info[0] = it; out_info[1] = res; return 2;
+      }
+      lu_compress(nt, J, piv, &F);
+      lu_clear(&F, J);
+      have_lu = 1;
+      keep = 1;
+      dz_prev = 1e300;
     }
-    if (lu_solve(nt, J, rhs)) { out_info[0] = it; out_info[1] = res; return 2; }
+    for (int i = 0; i < NZ; i++) rhs[i] = -r1[i];
+    for (int k = 0; k < na; k++) rhs[NZ + k] = -hv[rows[k]] / bh2;
+    lu_apply(&F, rhs);
     dz_w = 0.0;
     for (int i = 0; i < NZ; i++) {
       a[i] += rhs[i];
@@ -121,6 +203,10 @@ int hht_solve(const double *z_n, const double *zd_n, const double *zdd_n, const 
       if (d > dz_w) dz_w = d;
     }
     for (int k = 0; k < na; k++) lam[rows[k]] += rhs[NZ + k];
+    /* simplified Newton keeps the factors while each correction is at most a quarter
+     * of the one before (and always for the first correction after a factorisation) */
+    if (simplified && dz_w > 0.25 * dz_prev) keep = 0;
+    dz_prev = dz_w;
   }
   out_info[0] = max_iter; out_info[1] = res;
   return 1;
@@ -141,12 +227,14 @@ int hht_solve(const double *z_n, const double *zd_n, const double *zdd_n, const 
  *      2 active multiplier (latched, no check), 3 active multiplier; sign = +1 when
  *      H < 0 is violated. feet: per foot, [mode, y_index, row_y, armed] with mode 0
  *      swing, 1 stance. arm_height in settings[6].
+ * work: as hht_solve's.
  * info out: [steps_done, newton_iterations, stop_reason, residual];
  *      stop_reason 0 all done, 1 event check fired, 2 Newton failed.
  */
 int hht_run(int n_steps, const int *rows, int na, const double *settings, const double *p,
             double *z, double *zd, double *zdd, double *lam, double *g, double *Mn, double *aux_cur,
-            double *ledger, int nuni, const double *uni, int nfeet, const double *feet, double *info) {
+            double *ledger, int nuni, const double *uni, int nfeet, const double *feet, double *info,
+            double *work) {
   const double h = settings[0], arm_height = settings[6];
   double z1[NZ > 0 ? NZ : 1], zd1[NZ > 0 ? NZ : 1], a[NZ > 0 ? NZ : 1], lam1[NM > 0 ? NM : 1];
   double g1[NZ > 0 ? NZ : 1], M1[NZ * NZ > 0 ? NZ * NZ : 1], aux1[NAUX], oi[2];
@@ -158,7 +246,7 @@ int hht_run(int n_steps, const int *rows, int na, const double *settings, const 
     for (int i = 0; i < NZ; i++) a[i] = zdd[i];
     for (int k = 0; k < NM; k++) lam1[k] = 0.0;
     for (int k = 0; k < na; k++) lam1[rows[k]] = lam[rows[k]];
-    int code = hht_solve(z, zd, zdd, g, Mn, p, rows, na, settings, z1, zd1, a, lam1, g1, M1, oi, aux1);
+    int code = hht_solve(z, zd, zdd, g, Mn, p, rows, na, settings, z1, zd1, a, lam1, g1, M1, oi, aux1, work);
     if (code != 0) { info[0] = done; info[1] = iters; info[2] = 2; info[3] = oi[1]; return 2; }
     /* the checks of Simulator._handle_events and _end_of_step_checks */
     int fire = 0;

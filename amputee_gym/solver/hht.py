@@ -43,6 +43,9 @@ class SolverError(RuntimeError):
         )
 
 
+SIMPLIFIED_NEWTON_MIN = 40  # unknowns; measured in docs/performance.md
+
+
 @dataclass
 class Settings:
     """Integrator settings. ``dt`` [s] is the output step; ``alpha`` ∈ [−1/3, 0]."""
@@ -57,8 +60,16 @@ class Settings:
     event_tol: float = 1e-10  # |H| at a located event [m, rad]
     event_iter: int = 12
     formulation: str = "reduced"
+    # "full": the Newton matrix factorised at every iteration; "simplified": factorised
+    # at a step's first iteration and again only when a correction is not 4x smaller
+    # than the one before; "auto": simplified for systems of more than
+    # SIMPLIFIED_NEWTON_MIN unknowns (coordinates + constraint rows), where the
+    # factorisation dominates a step. Convergence is tested on the same true residuals.
+    newton: str = "auto"
 
     def __post_init__(self) -> None:
+        if self.newton not in ("auto", "full", "simplified"):
+            raise ValueError(f"newton = {self.newton!r}; valid: 'auto', 'full', 'simplified'")
         if not (-1.0 / 3.0 - 1e-12 <= self.alpha <= 0.0):
             raise ValueError(f"HHT alpha = {self.alpha} must lie in [-1/3, 0]")
         if not (self.dt > 0 and np.isfinite(self.dt)):
@@ -69,6 +80,10 @@ class Settings:
                 raise ValueError(f"{k} = {v} must be a positive number")
         if self.max_iter < 1 or self.max_cuts < 0:
             raise ValueError(f"max_iter = {self.max_iter} must be >= 1 and max_cuts = {self.max_cuts} >= 0")
+
+    def simplified_for(self, n_unknowns: int) -> bool:
+        """Whether the compiled step runs simplified Newton on a system of this size."""
+        return self.newton == "simplified" or (self.newton == "auto" and n_unknowns > SIMPLIFIED_NEWTON_MIN)
 
     @property
     def beta(self) -> float:

@@ -71,6 +71,8 @@ class Simulator:
         else:
             self.cs = compile_model(model, formulation or self.settings.formulation)
         self.model = self.cs.model
+        #: 1.0 when the compiled step runs simplified Newton (Settings.newton)
+        self._simplified = 1.0 if self.settings.simplified_for(self.cs.n + self.cs.m) else 0.0
         self.events: list[Event] = []
         self.stats = StepStats()
         self.state: State | None = None
@@ -171,7 +173,7 @@ class Simulator:
             lam0[rows] = s.lam[rows]
             code, z1, zd1, a, lam, g1, M1, iters, res, a1 = self.cs.hht_solve(
                 s.z, s.zd, s.zdd, g_n[0], g_n[1], s.p, rows,
-                (h, st.alpha, st.tol_q, st.tol_h, st.tol_r, st.max_iter), s.zdd, lam0)
+                (h, st.alpha, st.tol_q, st.tol_h, st.tol_r, st.max_iter, 0.0, self._simplified), s.zdd, lam0)
             if code != 0:
                 raise _NoConvergence(res, {1: f"no convergence in {st.max_iter} iterations",
                                            2: "singular Newton matrix", 3: "non-finite residual"}[code])
@@ -250,7 +252,8 @@ class Simulator:
                 self.step()
             return self.state
         cs, st = self.cs, self.settings
-        settings = (st.dt, st.alpha, st.tol_q, st.tol_h, st.tol_r, st.max_iter, self.model.arm_height)
+        settings = (st.dt, st.alpha, st.tol_q, st.tol_h, st.tol_r, st.max_iter, self.model.arm_height,
+                    self._simplified)
         left = int(n_steps)
         while left > 0:
             s = self.state
