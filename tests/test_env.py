@@ -167,3 +167,42 @@ def test_rgb_array_render():
     img = env.render()
     assert img.shape == (320, 480, 3) and img.dtype == np.uint8
     assert len(np.unique(img.reshape(-1, 3), axis=0)) > 3  # not blank
+
+
+def test_step_length_term_pays_the_square_of_the_geometric_step_length():
+    # independent of the env's bookkeeping: the step length is read off the two feet's
+    # positions in the simulator's state just after each heel strike
+    w = 10.0
+    env = AmputeeWalkEnv(slope_deg=2.25, reset_noise_scale=0.0, step_length_reward_weight=w)
+    env.reset(seed=0)
+    sim, cs = env.sim, env.cs
+    feet = {f.name: cs.index(f.node, "x") for f in env.model.feet}
+    paid, expected = [], []
+    for _ in range(120):
+        n_ev = len(sim.events)
+        _, _, term, _, info = env.step(np.zeros(1, dtype=np.float32))
+        assert not term
+        paid.append(info["reward_terms"]["step_length"])
+        e = 0.0
+        for ev in sim.events[n_ev:]:
+            if ev.kind == "heel_strike":
+                q = cs.aux(ev.state.z, ev.state.zd, ev.state.p)["q"]
+                other = next(n for n in feet if n != ev.name)
+                e += w * (q[feet[ev.name]] - q[feet[other]]) ** 2
+        expected.append(e)
+    assert sum(1 for e in expected if e > 0) >= 2  # at least two heel strikes seen
+    np.testing.assert_allclose(paid, expected, rtol=1e-9, atol=1e-12)
+    # the passive gait's steps, 0.470-0.486 m (issue 5), so each payment is w L^2 of those
+    assert all(w * 0.46 ** 2 < e < w * 0.50 ** 2 for e in expected if e > 0)
+    with pytest.raises(ValueError, match="step_length_reward_weight=-1"):
+        AmputeeWalkEnv(step_length_reward_weight=-1.0)
+
+
+def test_blas_is_limited_to_one_thread_unless_told_otherwise():
+    from threadpoolctl import threadpool_info
+
+    AmputeeWalkEnv()
+    blas = [i for i in threadpool_info() if i["user_api"] == "blas"]
+    assert blas and all(i["num_threads"] == 1 for i in blas)
+    with pytest.raises(ValueError, match="blas_threads=0"):
+        AmputeeWalkEnv(blas_threads=0)

@@ -7,6 +7,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from threadpoolctl import threadpool_limits
 from gymnasium import spaces
 
 from ..equations.compiled import compile_model
@@ -74,7 +75,13 @@ class AmputeeWalkEnv(gym.Env):
       refunded);
     - ``P_hyd`` [W]: power dissipated by the prosthesis's hydraulic damping, averaged;
     - ``m g`` [N]: the walker's weight, so the energy term is in m/s like ``v``, and
-      their ratio is a mechanical cost of transport.
+      their ratio is a mechanical cost of transport;
+    - optionally ``+ w_step · L²`` at each heel strike, ``L`` [m] being the new foot's
+      distance along the slope ahead of the old stance foot, clipped to [0, leg length]
+      (``step_length_reward_weight`` [1/m²], default 0: off). Summed over a walk it is
+      ``w_step · L̄ ·`` distance, so at one speed it favours fewer, longer steps: shaping
+      against the short shuffling steps (0.23 m) that PPO policies on level ground
+      otherwise settle into. A term linear in ``L`` would only repeat ``w_forward · v``.
 
     Weights are constructor arguments; every term is in ``info["reward_terms"]``.
 
@@ -91,9 +98,11 @@ class AmputeeWalkEnv(gym.Env):
     ``model`` (name or path), ``action_mode``, ``slope_deg`` (a number, or a
     ``(low, high)`` range sampled per episode), ``control_dt`` [s], ``sim_dt`` [s],
     ``forward_reward_weight``, ``energy_cost_weight``, ``alive_bonus``,
-    ``max_hip_torque`` [N·m], ``damping_bounds`` [N·s/m], ``reset_noise_scale``
+    ``step_length_reward_weight`` [1/m²], ``max_hip_torque`` [N·m], ``damping_bounds`` [N·s/m], ``reset_noise_scale``
     (uniform noise on angles [rad] and rates [rad/s] of the start state; the passive
     cycle survives 0.003, half its episodes fall at 0.005),
+    ``blas_threads`` (default 1: the process's BLAS thread pools are limited to one
+    thread, which suits env worker processes; None leaves them alone),
     ``formulation`` (``"reduced"``, the default, or ``"full"`` absolute coordinates),
     ``solver`` (overrides of the HHT settings: alpha, tolerances, max_iter, max_cuts),
     ``randomize`` (``{"hat_mass": 0.1}`` scales the trunk mass by U(1 ± 0.1), likewise
@@ -113,14 +122,16 @@ class AmputeeWalkEnv(gym.Env):
                  damping_bounds: tuple[float, float] = (0.0, 3000.0), reset_noise_scale: float = 0.002,
                  randomize: dict[str, float] | None = None, fall_height: float = 0.6,
                  max_knee_flexion: float = math.radians(100.0), render_mode: str | None = None,
-                 formulation: str = "reduced", solver: dict[str, Any] | None = None):
+                 formulation: str = "reduced", solver: dict[str, Any] | None = None,
+                 step_length_reward_weight: float = 0.0, blas_threads: int | None = 1):
         self._kwargs = dict(model=model, action_mode=action_mode, slope_deg=slope_deg, control_dt=control_dt,
                             sim_dt=sim_dt, forward_reward_weight=forward_reward_weight,
                             energy_cost_weight=energy_cost_weight, alive_bonus=alive_bonus,
                             max_hip_torque=max_hip_torque, damping_bounds=damping_bounds,
                             reset_noise_scale=reset_noise_scale, randomize=randomize, fall_height=fall_height,
                             max_knee_flexion=max_knee_flexion, render_mode=render_mode, formulation=formulation,
-                            solver=solver)
+                            solver=solver, step_length_reward_weight=step_length_reward_weight,
+                            blas_threads=blas_threads)
         if action_mode not in ACTION_MODES:
             raise ValueError(f"action_mode={action_mode!r}; valid: {ACTION_MODES}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -133,18 +144,28 @@ class AmputeeWalkEnv(gym.Env):
         lo, hi = damping_bounds
         if not (0 <= lo < hi):
             raise ValueError(f"damping_bounds={damping_bounds} must satisfy 0 <= low < high (N s/m)")
+        if blas_threads is not None:
+            if int(blas_threads) < 1:
+                raise ValueError(f"blas_threads={blas_threads} must be >= 1, or None to leave BLAS alone")
+            # the event solves are small dense systems; BLAS threads only contend with the
+            # other env workers (measured: a 206-unknown solve 0.6 ms on one thread, 2-39 ms
+            # on two under load). Process-wide, as every thread limit is.
+            threadpool_limits(limits=int(blas_threads), user_api="blas")
         self.model = load_model(model)
         self.model_name = self.model.name
         self.cs = compile_model(self.model, formulation)
         extra = dict(solver or {})
-        bad = set(extra) - {"alpha", "tol_q", "tol_h", "tol_r", "max_iter", "max_cuts"}
+        bad = set(extra) - {"alpha", "tol_q", "tol_h", "tol_r", "max_iter", "max_cuts", "newton"}
         if bad:
-            raise ValueError(f"solver settings {sorted(bad)} unknown; valid: alpha, tol_q, tol_h, tol_r, max_iter, max_cuts")
+            raise ValueError(f"solver settings {sorted(bad)} unknown; valid: alpha, tol_q, tol_h, tol_r, max_iter, max_cuts, newton")
         self.sim = Simulator(self.cs, Settings(dt=sim_dt, **extra))
         self.action_mode = action_mode
         self.control_dt = float(control_dt)
         self.n_substeps = int(round(n_sub))
         self.w_forward, self.w_energy, self.w_alive = forward_reward_weight, energy_cost_weight, alive_bonus
+        if not (math.isfinite(step_length_reward_weight) and step_length_reward_weight >= 0):
+            raise ValueError(f"step_length_reward_weight={step_length_reward_weight} (1/m^2) must be finite and >= 0")
+        self.w_step = float(step_length_reward_weight)
         self.damping_bounds = (float(lo), float(hi))
         self.reset_noise_scale = float(reset_noise_scale)
         self.randomize = dict(randomize or {})
@@ -158,7 +179,8 @@ class AmputeeWalkEnv(gym.Env):
             self.slope_range = (s, s)
         if not (-10 <= self.slope_range[0] <= self.slope_range[1] <= 10):
             raise ValueError(f"slope_deg={slope_deg}: slopes must lie in [-10, 10] degrees, low <= high")
-        self.fall_height = fall_height * float(self.model.meta.get("leg_length_m", 1.0))
+        self._leg_length = float(self.model.meta.get("leg_length_m", 1.0))
+        self.fall_height = fall_height * self._leg_length
         self.max_knee_flexion = float(max_knee_flexion)
         self.render_mode = render_mode
 
@@ -282,6 +304,9 @@ class AmputeeWalkEnv(gym.Env):
         self._reset_bookkeeping()
         self._nominal_p = p.copy()
         self._x_hip = self._hip_xy()[0]
+        q, _ = self._q_qd()
+        pinned = [f for f in self._feet if f.name in base.active]
+        self._stance_x = float(q[cs.index(pinned[0].node, "x")]) if pinned else float("nan")
         self._first_obs_time = 0.0
         obs = self._obs()
         return obs, {"slope_rad": slope}
@@ -358,10 +383,15 @@ class AmputeeWalkEnv(gym.Env):
         hyd = e1.hydraulic - e0.hydraulic
         ev_new = sim.events[self._events_seen:]
         self._events_seen = len(sim.events)
+        step_lengths = []
         for ev in ev_new:
             if ev.kind == "heel_strike":
                 self.heel_strikes += 1
                 self.t_heel = ev.t
+                x_new = float(ev.data["x"])
+                if math.isfinite(self._stance_x):
+                    step_lengths.append(x_new - self._stance_x)
+                self._stance_x = x_new
             elif ev.kind in ("knee_stop_on", "constraint_on"):
                 self.knee_events += 1
         dt = self.control_dt
@@ -372,6 +402,8 @@ class AmputeeWalkEnv(gym.Env):
         weight = self.total_mass * self.model.gravity
         terms = {"forward": self.w_forward * v, "energy": -self.w_energy * (P_act + P_hyd) / weight,
                  "alive": self.w_alive}
+        if self.w_step:
+            terms["step_length"] = self.w_step * float(sum(min(max(L, 0.0), self._leg_length) ** 2 for L in step_lengths))
         reward = float(sum(terms.values()))
         self.distance += x1 - x0
         self.energy_spent += (pos_work + hyd)

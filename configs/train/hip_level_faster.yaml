@@ -1,7 +1,6 @@
 # hip_level with a 6x forward weight and half the energy weight, fine-tuned from
-# runs/hip_level_fast (--init-from); an attempt at the 0.8 m/s target.
-# the hip_level policy walks safely but slowly (0.44 m/s). Hip torque on level ground (the passive walker runs out of
-# energy and falls within ~2.5 s). PPO settings after rl-zoo3's BipedalWalker/Walker2d.
+# runs/hip_level_fast (--init-from); an attempt at the 0.8 m/s target, since the
+# hip_level policy walks safely but slowly (0.44 m/s). Hip torque on level ground.
 name: hip_level_faster
 env:
   model: amputee_walker

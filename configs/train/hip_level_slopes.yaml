@@ -1,0 +1,37 @@
+# Hip torque, trained on slopes drawn per episode from 0-2.5 degrees and evaluated
+# on level ground (eval_env): a curriculum through the slope. On the slopes the
+# passive dynamics already take 0.47-0.49 m steps, which PPO on level ground alone
+# never found (every hip_level policy shuffled at 0.23 m steps below 0.5 m/s).
+# An attempt at the 0.8 m/s target; PPO settings as hip_level.
+name: hip_level_slopes
+env:
+  model: amputee_walker
+  action_mode: hip
+  slope_deg: [0.0, 2.5]
+  control_dt: 0.02
+  forward_reward_weight: 3.0
+  energy_cost_weight: 1.0
+  alive_bonus: 0.5
+  max_hip_torque: 60.0
+  reset_noise_scale: 0.002
+eval_env:
+  slope_deg: 0.0
+max_episode_steps: 1000
+n_envs: 2
+seed: 0
+total_timesteps: 1200000
+normalize: {norm_obs: true, norm_reward: true, clip_obs: 10.0, gamma: 0.99}
+ppo:
+  n_steps: 1024
+  batch_size: 128
+  n_epochs: 10
+  gamma: 0.99
+  gae_lambda: 0.95
+  learning_rate: 3.0e-4
+  clip_range: 0.2
+  ent_coef: 0.0
+  vf_coef: 0.5
+  max_grad_norm: 0.5
+  policy_kwargs: {net_arch: [64, 64], log_std_init: -1.5}
+eval: {freq_steps: 25000, episodes: 5}
+checkpoint: {freq_steps: 50000}

@@ -1,0 +1,36 @@
+# Fine-tuning (--init-from runs/hip_level_faster) with step-length shaping,
+# w_step L^2 per heel strike: every hip_level policy so far shuffled at 0.23 m steps
+# and stalled below 0.5 m/s; at one speed this term pays for fewer, longer steps.
+# An attempt at 0.8 m/s. Trained from scratch with it, PPO found a lunge-and-fall
+# (two long steps, 62 control steps) and stayed there for 275k steps.
+name: hip_level_strides
+env:
+  model: amputee_walker
+  action_mode: hip
+  slope_deg: 0.0
+  control_dt: 0.02
+  forward_reward_weight: 6.0
+  step_length_reward_weight: 200.0
+  energy_cost_weight: 0.5
+  alive_bonus: 0.5
+  max_hip_torque: 60.0
+  reset_noise_scale: 0.002
+max_episode_steps: 1000
+n_envs: 2
+seed: 0
+total_timesteps: 300000
+normalize: {norm_obs: true, norm_reward: true, clip_obs: 10.0, gamma: 0.99}
+ppo:
+  n_steps: 1024
+  batch_size: 128
+  n_epochs: 10
+  gamma: 0.99
+  gae_lambda: 0.95
+  learning_rate: 3.0e-4
+  clip_range: 0.2
+  ent_coef: 0.0
+  vf_coef: 0.5
+  max_grad_norm: 0.5
+  policy_kwargs: {net_arch: [64, 64], log_std_init: -1.5}
+eval: {freq_steps: 25000, episodes: 5}
+checkpoint: {freq_steps: 50000}
