@@ -68,6 +68,35 @@ def _vector(env_id: str, workers: int, seconds: float, kwargs: dict) -> dict[str
             "newton_iters_per_step": float("nan"), "rss_mb": float("nan")}
 
 
+def _make_default_env():
+    """The default env, made in a worker process (which must register it first)."""
+    import gymnasium as gym
+
+    import amputee_gym  # noqa: F401
+
+    return gym.make("AmputeeWalk-v0")
+
+
+def _sb3_vector(workers: int, seconds: float) -> dict[str, float]:
+    """Throughput of stable-baselines3's SubprocVecEnv, which train/ppo.py uses: it
+    pickles each worker's info dict but does not merge them as gymnasium's does."""
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    venv = SubprocVecEnv([_make_default_env] * workers)
+    venv.seed(0)
+    venv.reset()
+    act = np.zeros((workers, *venv.action_space.shape), dtype=np.float32)
+    n = 0
+    t0 = time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        venv.step(act)
+        n += workers
+    wall = time.perf_counter() - t0
+    venv.close()
+    return {"env_steps_per_s": n / wall, "sim_s_per_wall_s": n * 0.02 / wall, "control_dt_s": 0.02,
+            "newton_iters_per_step": float("nan"), "rss_mb": float("nan")}
+
+
 def run_bench(seconds: float = 5.0, quick: bool = False, progress: Callable[[str], None] | None = None) -> dict:
     """Measure every case; ``quick`` measures the default env and Walker2d only."""
     import gymnasium as gym
@@ -98,6 +127,16 @@ def run_bench(seconds: float = 5.0, quick: bool = False, progress: Callable[[str
             r = _vector("AmputeeWalk-v0", w, seconds, {})
             r["name"] = f"AmputeeWalk-v0 hip, {w} async worker(s)"
             results.append(r)
+        try:
+            import stable_baselines3  # noqa: F401
+        except ImportError:
+            say("SB3 SubprocVecEnv not measured: stable-baselines3 is not installed (the train extra)")
+        else:
+            for w in (1, 2):
+                say(f"measuring AmputeeWalk-v0 hip, {w} SB3 SubprocVecEnv worker(s)")
+                r = _sb3_vector(w, seconds)
+                r["name"] = f"AmputeeWalk-v0 hip, {w} SB3 SubprocVecEnv worker(s)"
+                results.append(r)
     walker_ratio = None
     try:
         import mujoco  # noqa: F401
@@ -118,4 +157,8 @@ def run_bench(seconds: float = 5.0, quick: bool = False, progress: Callable[[str
     if len(vec) == 2:
         one, two = vec["AmputeeWalk-v0 hip, 1 async worker(s)"], vec["AmputeeWalk-v0 hip, 2 async worker(s)"]
         out["vector_speedup_2_workers"] = two["env_steps_per_s"] / one["env_steps_per_s"]
+    sb3 = {r["name"]: r for r in results if "SB3" in r["name"]}
+    if len(sb3) == 2:
+        one, two = (sb3[f"AmputeeWalk-v0 hip, {w} SB3 SubprocVecEnv worker(s)"] for w in (1, 2))
+        out["vector_speedup_2_workers_sb3"] = two["env_steps_per_s"] / one["env_steps_per_s"]
     return out

@@ -213,6 +213,13 @@ class AmputeeWalkEnv(gym.Env):
                 self._knees.append((cs.index(m.element(elems[0]).nodes[1], "theta"),
                                     cs.index(m.element(elems[1]).nodes[1], "theta")))
         self._hip_x = cs.index(self._hip_node, "x")
+        self._seg_theta = np.array(self._seg_theta, dtype=np.intp)
+        # runtime parameter slots the actions write
+        self._p_hip = cs.param(f"{self.hip.name}.u") if "hip" in action_mode else None
+        self._p_damping = [(cs.param(f"{o.name}.c_flex"), cs.param(f"{o.name}.c_ext")) for o in self.hydraulics] \
+            if "damping" in action_mode else []
+        self._hyd_ends = (cs.index(self.hydraulics[0].nodes[0], "x"), cs.index(self.hydraulics[0].nodes[2], "x")) \
+            if self.hydraulics else None
         self._non_foot_y = np.array([3 * k + 1 for k, n in enumerate(m.nodes) if n not in self._foot_nodes], dtype=int)
         n_obs = 2 * len(self.segments) + (3 if self.hydraulics and self._pknee else 0) + len(self._feet) + 1 + 3 + 1
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(n_obs,), dtype=np.float64)
@@ -253,15 +260,14 @@ class AmputeeWalkEnv(gym.Env):
         a = np.clip(a, -1.0, 1.0)
         self.last_action = a
         k = 0
-        cs = self.cs
-        if "hip" in self.action_mode:
-            p[cs.param(f"{self.hip.name}.u")] = a[0] * self.max_hip_torque
+        if self._p_hip is not None:
+            p[self._p_hip] = a[0] * self.max_hip_torque
             k = 1
-        if "damping" in self.action_mode:
+        if self._p_damping:
             lo, hi = self.damping_bounds
-            for o in self.hydraulics:
-                p[cs.param(f"{o.name}.c_flex")] = lo + (a[k] + 1) / 2 * (hi - lo)
-                p[cs.param(f"{o.name}.c_ext")] = lo + (a[k + 1] + 1) / 2 * (hi - lo)
+            for i_flex, i_ext in self._p_damping:
+                p[i_flex] = lo + (a[k] + 1) / 2 * (hi - lo)
+                p[i_ext] = lo + (a[k + 1] + 1) / 2 * (hi - lo)
 
     # ---------------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -329,33 +335,38 @@ class AmputeeWalkEnv(gym.Env):
         return q[i:i + 2]
 
     def _hydraulic_length(self, q: np.ndarray, qd: np.ndarray) -> tuple[float, float]:
-        o = self.hydraulics[0]
-        cs = self.cs
-        ia, ib = cs.index(o.nodes[0], "x"), cs.index(o.nodes[2], "x")
-        d = q[ia:ia + 2] - q[ib:ib + 2]
-        dv = qd[ia:ia + 2] - qd[ib:ib + 2]
-        L = float(np.hypot(*d))
-        return L, float(d @ dv / L)
+        """Length [m] of the first O element and its rate [m/s]."""
+        ia, ib = self._hyd_ends
+        dx, dy = q[ia] - q[ib], q[ia + 1] - q[ib + 1]
+        L = math.hypot(dx, dy)
+        return L, (dx * (qd[ia] - qd[ib]) + dy * (qd[ia + 1] - qd[ib + 1])) / L
 
     def _obs(self) -> np.ndarray:
         s = self.sim.state
         q, qd = self._q_qd()
-        out = [q[i] for i in self._seg_theta] + [qd[i] for i in self._seg_theta]
+        out = np.empty(self.observation_space.shape[0])
+        ns = len(self._seg_theta)
+        out[:ns] = q[self._seg_theta]
+        out[ns:2 * ns] = qd[self._seg_theta]
+        k = 2 * ns
         if self.hydraulics and self._pknee:
             L, Ld = self._hydraulic_length(q, qd)
-            out += [q[self._pknee[0]] - q[self._pknee[1]], L, Ld]
-        out += [1.0 if f.name in s.active else 0.0 for f in self._feet]
-        out.append(s.t - self.t_heel)
+            out[k:k + 3] = (q[self._pknee[0]] - q[self._pknee[1]], L, Ld)
+            k += 3
+        for f in self._feet:
+            out[k] = 1.0 if f.name in s.active else 0.0
+            k += 1
         i = self._hip_x
-        out += [qd[i], qd[i + 1], q[i + 1], self.slope]
-        return np.array(out, dtype=np.float64)
+        out[k:k + 5] = (s.t - self.t_heel, qd[i], qd[i + 1], q[i + 1], self.slope)
+        return out
 
     def _fallen(self) -> str | None:
         q, _ = self._q_qd()
         if q[self._hip_x + 1] < self.fall_height:
             return "hip below the fall height"
-        low = np.flatnonzero(q[self._non_foot_y] < 0.0)
-        if low.size:
+        y = q[self._non_foot_y]
+        if y.min() < 0.0:
+            low = np.flatnonzero(y < 0.0)
             return f"node {self.model.nodes[self._non_foot_y[low[0]] // 3]} touched the ground"
         for a, b in self._knees:
             if q[a] - q[b] > self.max_knee_flexion:

@@ -83,6 +83,7 @@ class Simulator:
         self.scuffs = 0
         self._armed: set[str] = set()
         self._last_stance_x = -np.inf
+        self._run_flags: dict = {}  # (active set, armed feet) -> hht_run's event-check arrays
 
     # ------------------------------------------------------------------------------
     # set-up
@@ -243,6 +244,27 @@ class Simulator:
         self.state = s
         return s
 
+    def _event_flags(self, active: frozenset[str]) -> tuple[np.ndarray, np.ndarray]:
+        """The event checks of hht_run for an active set (and the current armed feet):
+        per unilateral [mode, sign, row], per foot [mode, y index, y row, armed]."""
+        cs = self.cs
+        uni = []
+        for u in self._uni:
+            if u.name not in active:
+                mode = 0
+            elif u.method == "penalty":
+                mode = 1
+            elif u.release_with is not None and u.release_with in active:
+                mode = 2
+            else:
+                mode = 3
+            uni += [mode, u.sign, cs.multiplier_rows.get(u.name, -1)]
+        feet = []
+        for f in self._feet:
+            ry = cs.pin_rows[f.name][f.coords.index("y")] if "y" in f.coords else -1
+            feet += [1 if f.name in active else 0, self._foot_xy[f.name][1], ry, 1 if f.name in self._armed else 0]
+        return np.array(uni, dtype=float), np.array(feet, dtype=float)
+
     def advance(self, n_steps: int) -> State:
         """``n_steps`` steps of ``settings.dt``. Event-free stretches run in one
         compiled call (``hht_run``); a step where an event check fires, or Newton
@@ -265,24 +287,12 @@ class Simulator:
             gv, Mn, raw = g[0].copy(), np.ascontiguousarray(g[1]).copy(), aux["raw"].copy()
             e = s.energy
             ledger = np.array([e.dissipated, e.actuator_work, e.hydraulic, e.positive_actuator_work])
-            uni = []
-            for u in self._uni:
-                if u.name not in s.active:
-                    mode = 0
-                elif u.method == "penalty":
-                    mode = 1
-                elif u.release_with is not None and u.release_with in s.active:
-                    mode = 2
-                else:
-                    mode = 3
-                uni += [mode, u.sign, cs.multiplier_rows.get(u.name, -1)]
-            feet = []
-            for f in self._feet:
-                ry = cs.pin_rows[f.name][f.coords.index("y")] if "y" in f.coords else -1
-                feet += [1 if f.name in s.active else 0, self._foot_xy[f.name][1], ry, 1 if f.name in self._armed else 0]
+            key = (s.active, frozenset(self._armed))
+            flags = self._run_flags.get(key)
+            if flags is None:
+                flags = self._run_flags[key] = self._event_flags(s.active)
             done, iters, reason, res = cs.hht_run(left, active_rows(cs, s.active), settings, s.p, z, zd, zdd, lam, gv,
-                                                  Mn, raw, ledger, np.array(uni, dtype=float),
-                                                  np.array(feet, dtype=float))
+                                                  Mn, raw, ledger, flags[0], flags[1])
             if done:
                 t = s.t
                 for _ in range(done):
