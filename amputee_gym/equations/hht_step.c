@@ -15,39 +15,8 @@
 #define NT (NZ + NM)
 #define DYN_SIZE (4 * NZ * NZ + NZ + NM + NM * NZ)
 
-static int lu_factor(int n, double *A, int *piv) {
-  /* LU with partial pivoting, in place (row-major): U on and above the diagonal, the
-   * multipliers of L below it, row k swapped with piv[k]. Row updates touch only the
-   * pivot row's nonzero columns: the full (absolute-coordinate) formulation's Newton
-   * matrix is very sparse, the reduced one dense. */
-  int nz[NT > 0 ? NT : 1];
-  for (int k = 0; k < n; k++) {
-    int p = k;
-    double best = fabs(A[k * n + k]);
-    for (int i = k + 1; i < n; i++) {
-      double v = fabs(A[i * n + k]);
-      if (v > best) { best = v; p = i; }
-    }
-    if (!(best > 1e-300)) return 1;
-    piv[k] = p;
-    if (p != k)
-      for (int j = 0; j < n; j++) { double t = A[k * n + j]; A[k * n + j] = A[p * n + j]; A[p * n + j] = t; }
-    int cnt = 0;
-    for (int j = k + 1; j < n; j++) if (A[k * n + j] != 0.0) nz[cnt++] = j;
-    double inv = 1.0 / A[k * n + k];
-    for (int i = k + 1; i < n; i++) {
-      double l = A[i * n + k];
-      if (l == 0.0) continue;
-      l *= inv;
-      A[i * n + k] = l;
-      double *Ai = A + i * n, *Ak = A + k * n;
-      for (int c = 0; c < cnt; c++) { int j = nz[c]; Ai[j] -= l * Ak[j]; }
-    }
-  }
-  return 0;
-}
-
-/* The factors of lu_factor, compressed: L by columns, U by rows (nonzeros only). */
+/* LU factors, compressed: L by columns (LINPACK order: row indices as they were when
+ * each column was eliminated, so the swaps are applied interleaved), U by rows. */
 typedef struct {
   int n;
   int piv[NT > 0 ? NT : 1];
@@ -57,42 +26,76 @@ typedef struct {
   double lv[NT * NT > 0 ? NT * NT : 1], uv[NT * NT > 0 ? NT * NT : 1], dinv[NT > 0 ? NT : 1];
 } Factors;
 
-static void lu_compress(int n, const double *A, const int *piv, Factors *F) {
+static int lu_factor(int n, double *A, Factors *F) {
+  /* Gaussian elimination with partial pivoting of A (n x n, row-major), written
+   * straight into F; A is left holding U only (L's places zeroed). Sparse-aware for
+   * the full (absolute-coordinate) formulation, whose Newton matrix is mostly zeros:
+   * lo[i] is where row i's first nonzero at or after the current column may be, so
+   * the search of column k reads an int array and rows forward (contiguous) instead
+   * of the column down the matrix; updates touch the pivot row's nonzeros only. */
+  int lo[NT > 0 ? NT : 1];
+  int cl = 0, cu = 0;
   F->n = n;
-  int c = 0;
+  for (int i = 0; i < n; i++) lo[i] = 0;
   for (int k = 0; k < n; k++) {
-    F->piv[k] = piv[k];
-    F->lp[k] = c;
-    for (int i = k + 1; i < n; i++) { double v = A[i * n + k]; if (v != 0.0) { F->li[c] = i; F->lv[c++] = v; } }
+    int p = -1;
+    double best = 0.0;
+    for (int i = k; i < n; i++) {
+      if (lo[i] > k) continue;
+      const double *Ai = A + i * n;
+      int j = k;
+      while (j < n && Ai[j] == 0.0) j++;
+      lo[i] = j;
+      if (j == k) {
+        const double v = fabs(Ai[k]);
+        if (p < 0 || v > best) { best = v; p = i; }
+      }
+    }
+    if (p < 0 || !(best > 1e-300)) return 1;
+    F->piv[k] = p;
+    if (p != k) {  /* columns < k of both rows are already zero */
+      for (int j = k; j < n; j++) { double t = A[k * n + j]; A[k * n + j] = A[p * n + j]; A[p * n + j] = t; }
+      int t = lo[k]; lo[k] = lo[p]; lo[p] = t;
+    }
+    const double *Ak = A + k * n;
+    const int u0 = cu;
+    F->up[k] = cu;
+    for (int j = k + 1; j < n; j++) if (Ak[j] != 0.0) { F->ui[cu] = j; F->uv[cu++] = Ak[j]; }
+    const double inv = 1.0 / Ak[k];
+    F->dinv[k] = inv;
+    F->lp[k] = cl;
+    for (int i = k + 1; i < n; i++) {
+      if (lo[i] != k) continue;  /* lo[i] >= k for every row below k here */
+      double *Ai = A + i * n;
+      const double l = Ai[k] * inv;
+      Ai[k] = 0.0;
+      F->li[cl] = i;
+      F->lv[cl++] = l;
+      for (int e = u0; e < cu; e++) Ai[F->ui[e]] -= l * F->uv[e];
+      lo[i] = k + 1;
+    }
   }
-  F->lp[n] = c;
-  c = 0;
-  for (int i = 0; i < n; i++) {
-    F->up[i] = c;
-    F->dinv[i] = 1.0 / A[i * n + i];
-    for (int j = i + 1; j < n; j++) { double v = A[i * n + j]; if (v != 0.0) { F->ui[c] = j; F->uv[c++] = v; } }
-  }
-  F->up[n] = c;
+  F->lp[n] = cl;
+  F->up[n] = cu;
+  return 0;
 }
 
 static void lu_clear(const Factors *F, double *A) {
-  /* zero the entries lu_compress found nonzero, leaving A all zero */
+  /* zero U's entries, leaving A (as lu_factor left it) all zero */
   const int n = F->n;
   for (int k = 0; k < n; k++) {
-    for (int e = F->lp[k]; e < F->lp[k + 1]; e++) A[F->li[e] * n + k] = 0.0;
     for (int e = F->up[k]; e < F->up[k + 1]; e++) A[k * n + F->ui[e]] = 0.0;
     A[k * n + k] = 0.0;
   }
 }
 
 static void lu_apply(const Factors *F, double *b) {
-  /* b <- A^{-1} b. The row swaps moved whole rows, multipliers included (P A = L U):
-   * all swaps first, then the two triangular solves over the nonzeros. */
+  /* b <- A^{-1} b: each row swap, then that column of L (LINPACK order), then U */
   const int n = F->n;
-  for (int k = 0; k < n; k++)
-    if (F->piv[k] != k) { double t = b[k]; b[k] = b[F->piv[k]]; b[F->piv[k]] = t; }
   for (int k = 0; k < n; k++) {
-    double bk = b[k];
+    const int p = F->piv[k];
+    if (p != k) { double t = b[k]; b[k] = b[p]; b[p] = t; }
+    const double bk = b[k];
     if (bk != 0.0)
       for (int e = F->lp[k]; e < F->lp[k + 1]; e++) b[F->li[e]] -= F->lv[e] * bk;
   }
@@ -109,17 +112,19 @@ static void lu_apply(const Factors *F, double *b) {
  * Newton, factorised at the first iteration of the step and again only when an
  * iteration contracts the correction by less than a factor 4 (the same residual
  * tests decide convergence, so the converged step meets the same tolerances).
- * out_info = [iterations, residual]; aux_out = aux() at the converged state */
-int hht_solve(const double *z_n, const double *zd_n, const double *zdd_n, const double *g_n,
-              const double *M_n, const double *p, const int *rows, int na, const double *settings,
-              double *z1, double *zd1, double *a, double *lam, double *g1, double *M1, double *out_info,
-              double *aux_out, double *work) {
+ * out_info = [iterations, residual]; aux_out = aux() at the converged state.
+ * F, *have_lu: factors carried between the steps of one hht_run call (simplified
+ * Newton starts a step with them when *have_lu; same h and active rows throughout). */
+static int hht_core(const double *z_n, const double *zd_n, const double *zdd_n, const double *g_n,
+                    const double *M_n, const double *p, const int *rows, int na, const double *settings,
+                    double *z1, double *zd1, double *a, double *lam, double *g1, double *M1, double *out_info,
+                    double *aux_out, double *work, Factors *Fp, int *have_lu_p) {
   const double h = settings[0], al = settings[1], tol_q = settings[2], tol_h = settings[3], tol_r = settings[4];
   const int max_iter = (int)settings[5];
   const int simplified = settings[7] != 0.0;
-  int keep = 0, have_lu = 0;
-  int piv[NT > 0 ? NT : 1], pos[NM > 0 ? NM : 1];
-  Factors F;
+  int have_lu = simplified ? *have_lu_p : 0, keep = have_lu;
+  int pos[NM > 0 ? NM : 1];
+  Factors *F = Fp;
   double dz_prev = 1e300;
   for (int k = 0; k < NM; k++) pos[k] = -1;
   for (int k = 0; k < na; k++) pos[rows[k]] = k;
@@ -183,19 +188,20 @@ int hht_solve(const double *z_n, const double *zd_n, const double *zdd_n, const 
         J[(NZ + k) * nt + j] = v;
         J[j * nt + NZ + k] = v;
       }
-      if (lu_factor(nt, J, piv)) {
+      if (lu_factor(nt, J, F)) {
         memset(J, 0, sizeof(double) * nt * nt);
+        *have_lu_p = 0;
         out_info[0] = it; out_info[1] = res; return 2;
       }
-      lu_compress(nt, J, piv, &F);
-      lu_clear(&F, J);
+      lu_clear(F, J);
+      *have_lu_p = 1;
       have_lu = 1;
       keep = 1;
       dz_prev = 1e300;
     }
     for (int i = 0; i < NZ; i++) rhs[i] = -r1[i];
     for (int k = 0; k < na; k++) rhs[NZ + k] = -hv[rows[k]] / bh2;
-    lu_apply(&F, rhs);
+    lu_apply(F, rhs);
     dz_w = 0.0;
     for (int i = 0; i < NZ; i++) {
       a[i] += rhs[i];
@@ -210,6 +216,17 @@ int hht_solve(const double *z_n, const double *zd_n, const double *zdd_n, const 
   }
   out_info[0] = max_iter; out_info[1] = res;
   return 1;
+}
+
+/* One step on its own (the Python simulator's path): no factors carried in. */
+int hht_solve(const double *z_n, const double *zd_n, const double *zdd_n, const double *g_n,
+              const double *M_n, const double *p, const int *rows, int na, const double *settings,
+              double *z1, double *zd1, double *a, double *lam, double *g1, double *M1, double *out_info,
+              double *aux_out, double *work) {
+  static __thread Factors F;  /* ~1 MB for the full formulation: not on the stack */
+  int have = 0;
+  return hht_core(z_n, zd_n, zdd_n, g_n, M_n, p, rows, na, settings, z1, zd1, a, lam, g1, M1, out_info,
+                  aux_out, work, &F, &have);
 }
 
 /* Event-free stretches of steps in one call (the fast path of Simulator.advance).
@@ -238,7 +255,8 @@ int hht_run(int n_steps, const int *rows, int na, const double *settings, const 
   const double h = settings[0], arm_height = settings[6];
   double z1[NZ > 0 ? NZ : 1], zd1[NZ > 0 ? NZ : 1], a[NZ > 0 ? NZ : 1], lam1[NM > 0 ? NM : 1];
   double g1[NZ > 0 ? NZ : 1], M1[NZ * NZ > 0 ? NZ * NZ : 1], aux1[NAUX], oi[2];
-  int done = 0, iters = 0;
+  int done = 0, iters = 0, have_lu = 0;
+  static __thread Factors F;  /* carried from step to step within this call only */
   double res = 0.0;
   const int iP = NAUX - 4 - 2 * nuni;  /* start of V, P_diss, P_act, P_hyd */
   const int iH = iP + 4;
@@ -246,7 +264,8 @@ int hht_run(int n_steps, const int *rows, int na, const double *settings, const 
     for (int i = 0; i < NZ; i++) a[i] = zdd[i];
     for (int k = 0; k < NM; k++) lam1[k] = 0.0;
     for (int k = 0; k < na; k++) lam1[rows[k]] = lam[rows[k]];
-    int code = hht_solve(z, zd, zdd, g, Mn, p, rows, na, settings, z1, zd1, a, lam1, g1, M1, oi, aux1, work);
+    int code = hht_core(z, zd, zdd, g, Mn, p, rows, na, settings, z1, zd1, a, lam1, g1, M1, oi, aux1, work,
+                        &F, &have_lu);
     if (code != 0) { info[0] = done; info[1] = iters; info[2] = 2; info[3] = oi[1]; return 2; }
     /* the checks of Simulator._handle_events and _end_of_step_checks */
     int fire = 0;
