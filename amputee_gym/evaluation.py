@@ -67,7 +67,7 @@ def run_episode(env: AmputeeWalkEnv, policy: Policy, seed: int, max_steps: int =
     strikes: list[tuple[float, str]] = []
     for steps in range(1, max_steps + 1):
         obs, r, term, trunc, info = env.step(policy(obs, env))
-        for t, kind, name in info["events"]:
+        for t, kind, name in info.get("events", ()):
             if kind == "heel_strike":
                 strikes.append((t, name))
         if term:

@@ -81,7 +81,7 @@ def _env_heel_strikes(mode):
     assert a[0] == 0.0
     for _ in range(400):
         obs, r, term, trunc, info = env.step(a)
-        strikes += [(t, name) for t, kind, name in info["events"] if kind == "heel_strike"]
+        strikes += [(t, name) for t, kind, name in info.get("events", ()) if kind == "heel_strike"]
         assert not term
     return strikes
 
@@ -206,3 +206,25 @@ def test_blas_is_limited_to_one_thread_unless_told_otherwise():
     assert blas and all(i["num_threads"] == 1 for i in blas)
     with pytest.raises(ValueError, match="blas_threads=0"):
         AmputeeWalkEnv(blas_threads=0)
+
+
+def test_ground_reaction_is_an_array_per_foot_and_events_appear_when_they_happen():
+    env = AmputeeWalkEnv(slope_deg=2.25, reset_noise_scale=0.0)
+    env.reset(seed=0)
+    m_g = env.total_mass * 9.81
+    seen_events = 0
+    for _ in range(60):
+        _, _, _, _, info = env.step(np.zeros(1, dtype=np.float32))
+        grf = info["ground_reaction_N"]
+        assert grf.shape == (len(env.foot_names), 2)
+        stance = [i for i, n in enumerate(env.foot_names) if n in env.sim.state.active]
+        for i in range(len(env.foot_names)):
+            if i not in stance:
+                assert np.all(grf[i] == 0.0)
+        # in single stance the normal force carries the body: between 0 and a few m g
+        if len(stance) == 1:
+            assert 0.0 < grf[stance[0], 1] < 3.0 * m_g
+        seen_events += "events" in info
+        if "events" in info:
+            assert info["events"] and all(len(e) == 3 for e in info["events"])
+    assert 0 < seen_events < 60

@@ -112,6 +112,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--rerun", default=None, help="write a Rerun recording of the first episode")
     ap.add_argument("--config", default=None, help="training config whose env a baseline runs in")
     ap.add_argument("--json", default=None, help="write the results as JSON")
+    ap.add_argument("--model", choices=("best", "last"), default="best",
+                    help="a run's best model by its evaluations during training (best/best_model.zip, the one "
+                         "final_eval.json reports) or its last (model.zip); default best")
     args = ap.parse_args(argv)
     if args.episodes < 1:
         raise SystemExit(f"--episodes {args.episodes}: give at least one episode")
@@ -136,8 +139,10 @@ def main(argv: list[str] | None = None) -> int:
         run = Path(args.target)
         if not (run / "model.zip").exists():
             raise SystemExit(f"{run}: not a run directory (no model.zip) and not a baseline {BASELINES}")
-        res = evaluate_run(run, args.episodes, args.rerun)
-        name = run.name
+        best = run / "best" / "best_model.zip"
+        model_path = best if args.model == "best" and best.exists() else run / "model.zip"
+        res = evaluate_run(run, args.episodes, args.rerun, model_path=model_path)
+        name = run.name if model_path.name == "model.zip" else f"{run.name} (best)"
     print(format_table({name: res}))
     if args.json:
         Path(args.json).write_text(json.dumps(res, indent=2))

@@ -85,6 +85,19 @@ class AmputeeWalkEnv(gym.Env):
 
     Weights are constructor arguments; every term is in ``info["reward_terms"]``.
 
+    ## Info
+
+    ``reward_terms`` (dict of the reward's terms), ``velocity_m_s``,
+    ``actuator_power_W``, ``hydraulic_power_W``, ``distance_m``, ``cost_of_transport``,
+    ``positive_actuator_work_J``, ``hydraulic_work_J``, ``steps`` (simulation steps),
+    ``heel_strikes``, ``knee_stop_events``, ``time_s``, ``ground_reaction_N`` (array of
+    shape (feet, 2): the ground's force on each foot along and normal to the slope, in
+    the order of :attr:`foot_names`, zero in swing); on steps where something happened,
+    ``events``: a list of (t [s], kind, name); on a fall ``termination``; on a solver
+    failure ``sim_failure``. Kept to flat numbers and arrays: gymnasium's vector envs
+    merge every key of every worker's info at every step (measured: the info dict
+    cost 19 % of one async worker's throughput when it held nested lists).
+
     ## Episode end
 
     - **terminated** on a fall: the hip below ``fall_height`` × leg length, a node that
@@ -202,6 +215,8 @@ class AmputeeWalkEnv(gym.Env):
         cs = self.cs
         self._seg_theta = [cs.index(m.element(e).nodes[1], "theta") for e in self.segments]
         self._feet = m.feet
+        #: the feet, in the order of ``info["ground_reaction_N"]``'s rows
+        self.foot_names = [f.name for f in self._feet]
         self._foot_nodes = {f.node for f in self._feet}
         self._hip_node = next((el.nodes[0] for el in m.elements if el.name == "hat"), m.elements[0].nodes[0])
         pros = legs.get("prosthetic")
@@ -426,18 +441,21 @@ class AmputeeWalkEnv(gym.Env):
             terms["alive"] = 0.0
             reward = float(sum(terms.values()))
         s = sim.state
-        grf = {}
-        for f in self._feet:
-            rows = cs.pin_rows[f.name]
-            grf[f.name] = [float(-s.lam[r]) for r in rows] if f.name in s.active else [0.0, 0.0]
+        grf = np.zeros((len(self._feet), 2))
+        for k, f in enumerate(self._feet):
+            if f.name in s.active:
+                for r, c in zip(cs.pin_rows[f.name], f.coords):
+                    grf[k, 0 if c == "x" else 1] = -s.lam[r]
         info = {
             "reward_terms": terms, "velocity_m_s": v, "actuator_power_W": P_act, "hydraulic_power_W": P_hyd,
             "distance_m": self.distance, "cost_of_transport": self.energy_spent / (weight * self.distance)
             if self.distance > 1e-9 else float("nan"),
             "positive_actuator_work_J": self.positive_work, "hydraulic_work_J": self.hydraulic_work,
             "steps": s.steps, "heel_strikes": self.heel_strikes, "knee_stop_events": self.knee_events,
-            "ground_reaction_N": grf, "time_s": s.t, "events": [(e.t, e.kind, e.name) for e in ev_new],
+            "ground_reaction_N": grf, "time_s": s.t,
         }
+        if ev_new:  # only on steps with events: a key less to merge in vector envs on most steps
+            info["events"] = [(e.t, e.kind, e.name) for e in ev_new]
         if terminated:
             info["termination"] = reason
         if solver_error is not None:
