@@ -77,12 +77,22 @@ def _make_default_env():
     return gym.make("AmputeeWalk-v0")
 
 
-def _sb3_vector(workers: int, seconds: float) -> dict[str, float]:
-    """Throughput of stable-baselines3's SubprocVecEnv, which train/ppo.py uses: it
-    pickles each worker's info dict but does not merge them as gymnasium's does."""
+GROUP = 8  # envs per worker process in the grouped case
+
+
+def _sb3_vector(workers: int, seconds: float, envs_per_worker: int | None = None) -> dict[str, float]:
+    """Throughput of stable-baselines3's SubprocVecEnv, which train/ppo.py uses (it
+    pickles each worker's info dict but does not merge them as gymnasium's does), or
+    with ``envs_per_worker`` of GroupedSubprocVecEnv."""
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
-    venv = SubprocVecEnv([_make_default_env] * workers)
+    if envs_per_worker:
+        from .env.grouped_vec_env import GroupedSubprocVecEnv
+
+        venv = GroupedSubprocVecEnv([_make_default_env] * (workers * envs_per_worker), envs_per_worker)
+        workers *= envs_per_worker  # environments stepped per call
+    else:
+        venv = SubprocVecEnv([_make_default_env] * workers)
     venv.seed(0)
     venv.reset()
     act = np.zeros((workers, *venv.action_space.shape), dtype=np.float32)
@@ -137,6 +147,11 @@ def run_bench(seconds: float = 5.0, quick: bool = False, progress: Callable[[str
                 r = _sb3_vector(w, seconds)
                 r["name"] = f"AmputeeWalk-v0 hip, {w} SB3 SubprocVecEnv worker(s)"
                 results.append(r)
+            for w in (1, 2):
+                say(f"measuring AmputeeWalk-v0 hip, {w} GroupedSubprocVecEnv worker(s) x {GROUP} envs")
+                r = _sb3_vector(w, seconds, GROUP)
+                r["name"] = f"AmputeeWalk-v0 hip, {w} GroupedSubprocVecEnv worker(s) x {GROUP} envs"
+                results.append(r)
     walker_ratio = None
     try:
         import mujoco  # noqa: F401
@@ -153,7 +168,7 @@ def run_bench(seconds: float = 5.0, quick: bool = False, progress: Callable[[str
             if isinstance(v, float) and not np.isfinite(v):
                 r[k] = None
     out: dict[str, Any] = {"results": results, "walker2d_ratio": walker_ratio}
-    vec = {r["name"]: r for r in results if "worker" in r["name"]}
+    vec = {r["name"]: r for r in results if "async worker" in r["name"]}
     if len(vec) == 2:
         one, two = vec["AmputeeWalk-v0 hip, 1 async worker(s)"], vec["AmputeeWalk-v0 hip, 2 async worker(s)"]
         out["vector_speedup_2_workers"] = two["env_steps_per_s"] / one["env_steps_per_s"]
@@ -161,4 +176,7 @@ def run_bench(seconds: float = 5.0, quick: bool = False, progress: Callable[[str
     if len(sb3) == 2:
         one, two = (sb3[f"AmputeeWalk-v0 hip, {w} SB3 SubprocVecEnv worker(s)"] for w in (1, 2))
         out["vector_speedup_2_workers_sb3"] = two["env_steps_per_s"] / one["env_steps_per_s"]
+    grp = [r for r in results if "Grouped" in r["name"]]
+    if len(grp) == 2:
+        out["vector_speedup_2_workers_grouped"] = grp[1]["env_steps_per_s"] / grp[0]["env_steps_per_s"]
     return out

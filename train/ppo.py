@@ -26,7 +26,7 @@ import numpy as np  # noqa: E402
 import yaml  # noqa: E402
 
 CONFIG_KEYS = {"name", "env", "max_episode_steps", "n_envs", "seed", "total_timesteps", "normalize", "ppo", "eval",
-               "checkpoint", "eval_env"}
+               "checkpoint", "eval_env", "envs_per_worker"}
 
 
 def load_config(path: str | Path) -> dict:
@@ -41,6 +41,9 @@ def load_config(path: str | Path) -> dict:
         if key not in cfg:
             raise SystemExit(f"{path}: needs a {key!r} field")
     cfg.setdefault("n_envs", 2)
+    cfg.setdefault("envs_per_worker", 1)
+    if not (isinstance(cfg["envs_per_worker"], int) and cfg["envs_per_worker"] >= 1):
+        raise SystemExit(f"{path}: envs_per_worker = {cfg['envs_per_worker']!r} must be an integer >= 1")
     cfg.setdefault("seed", 0)
     cfg.setdefault("max_episode_steps", 1000)
     cfg.setdefault("total_timesteps", 100_000)
@@ -93,8 +96,16 @@ def build_vec_env(cfg: dict, out: Path | None, seed_offset: int = 0, n_envs: int
     if out is not None:
         mon = out / "monitor"
         mon.mkdir(parents=True, exist_ok=True)
-    fns = [make_env_fn(cfg["env"] if env_kwargs is None else env_kwargs, cfg["max_episode_steps"], i, int(cfg["seed"]) + seed_offset, mon) for i in range(n)]
-    return SubprocVecEnv(fns) if n > 1 else DummyVecEnv(fns)
+    fns = [make_env_fn(cfg["env"] if env_kwargs is None else env_kwargs, cfg["max_episode_steps"], i,
+                       int(cfg["seed"]) + seed_offset, mon) for i in range(n)]
+    if n == 1:
+        return DummyVecEnv(fns)
+    k = int(cfg.get("envs_per_worker", 1))
+    if k > 1:  # several envs per process: one message per worker and step (docs/performance.md)
+        from amputee_gym.env.grouped_vec_env import GroupedSubprocVecEnv
+
+        return GroupedSubprocVecEnv(fns, envs_per_worker=k)
+    return SubprocVecEnv(fns)
 
 
 def last_checkpoint(run_dir: Path) -> tuple[Path, Path | None, int] | None:

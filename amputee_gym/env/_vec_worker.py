@@ -1,0 +1,93 @@
+"""The worker loop of GroupedSubprocVecEnv, in a module that needs nothing from
+stable-baselines3 (neither its private helpers nor torch). A worker's resident size
+still follows what the parent's main module imports, which the forkserver preloads:
+266 MB per worker under train/ppo.py, most of it torch's shared libraries."""
+
+from __future__ import annotations
+
+import cloudpickle
+import gymnasium as gym
+
+
+class PickledFns:
+    """Environment constructors sent to a worker with cloudpickle (lambdas included)."""
+
+    def __init__(self, fns):
+        self.var = list(fns)
+
+    def __getstate__(self):
+        return cloudpickle.dumps(self.var)
+
+    def __setstate__(self, state):
+        self.var = cloudpickle.loads(state)
+
+
+def _is_wrapped(env: gym.Env, cls: type) -> bool:
+    """Whether ``cls`` wraps ``env`` somewhere in its wrapper chain."""
+    while isinstance(env, gym.Wrapper):
+        if isinstance(env, cls):
+            return True
+        env = env.env
+    return False
+
+
+def worker(remote, parent_remote, fns) -> None:
+    """Serve one group of environments; ``fns.var`` holds their constructors."""
+    parent_remote.close()
+    envs = [fn() for fn in fns.var]
+    reset_infos: list[dict] = [{} for _ in envs]
+    while True:
+        try:
+            cmd, data = remote.recv()
+        except (EOFError, KeyboardInterrupt):
+            break
+        if cmd == "step":
+            out = []
+            for k, (env, action) in enumerate(zip(envs, data)):
+                obs, reward, terminated, truncated, info = env.step(action)
+                done = terminated or truncated
+                info["TimeLimit.truncated"] = truncated and not terminated
+                if done:
+                    info["terminal_observation"] = obs
+                    obs, reset_infos[k] = env.reset()
+                out.append((obs, reward, done, info, reset_infos[k]))
+            remote.send(out)
+        elif cmd == "reset":
+            out = []
+            for k, (env, (seed, options)) in enumerate(zip(envs, data)):
+                obs, reset_infos[k] = env.reset(seed=seed, **({"options": options} if options else {}))
+                out.append((obs, reset_infos[k]))
+            remote.send(out)
+        elif cmd == "get_spaces":
+            remote.send((envs[0].observation_space, envs[0].action_space))
+        elif cmd == "get_attr":
+            local, name = data
+            remote.send([envs[k].get_wrapper_attr(name) for k in local])
+        elif cmd == "has_attr":
+            ok = True
+            for env in envs:
+                try:
+                    env.get_wrapper_attr(data)
+                except AttributeError:
+                    ok = False
+            remote.send(ok)
+        elif cmd == "set_attr":
+            local, name, value = data
+            for k in local:
+                setattr(envs[k], name, value)
+            remote.send(None)
+        elif cmd == "env_method":
+            local, name, args, kwargs = data
+            remote.send([envs[k].get_wrapper_attr(name)(*args, **kwargs) for k in local])
+        elif cmd == "is_wrapped":
+            local, cls = data
+            remote.send([_is_wrapped(envs[k], cls) for k in local])
+        elif cmd == "render":
+            remote.send([env.render() for env in envs])
+        elif cmd == "close":
+            for env in envs:
+                env.close()
+            remote.close()
+            break
+        else:
+            remote.send(NotImplementedError(f"command {cmd!r} is not implemented by the worker"))

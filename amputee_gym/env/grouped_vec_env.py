@@ -1,0 +1,160 @@
+"""A stable-baselines3 VecEnv that runs several environments in each worker process.
+
+SB3's ``SubprocVecEnv`` puts one environment in each process and exchanges two pipe
+messages per environment per step. AmputeeWalk-v0 steps in about 0.4 ms, and on this
+machine a message round trip with the process wake-ups costs about 0.3 ms
+(``docs/performance.md``): one async worker reached 53 % of a bare env's throughput,
+and a second worker added only 46 %. Here each worker steps its group of
+environments in a loop and answers with one message, so that cost is shared by the
+group. Semantics are SubprocVecEnv's: auto-reset with ``terminal_observation`` and
+``TimeLimit.truncated`` in the info, seeds and options passed on at reset.
+
+Requires stable-baselines3 (the ``train`` extra).
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
+
+from ._vec_worker import PickledFns
+from ._vec_worker import worker as _worker
+
+
+def _stack(obs: Sequence[Any], space: spaces.Space) -> Any:
+    if isinstance(space, spaces.Dict):
+        return {k: np.stack([o[k] for o in obs]) for k in space.spaces}
+    if isinstance(space, spaces.Tuple):
+        return tuple(np.stack([o[i] for o in obs]) for i in range(len(space.spaces)))
+    return np.stack(obs)
+
+
+class GroupedSubprocVecEnv(VecEnv):
+    """``len(env_fns)`` environments in ``ceil(len(env_fns) / envs_per_worker)``
+    worker processes, ``envs_per_worker`` in each (the last may hold fewer).
+
+    With ``envs_per_worker=1`` it is SubprocVecEnv's layout. ``start_method`` as
+    SubprocVecEnv's (default forkserver where available, else spawn)."""
+
+    def __init__(self, env_fns: list[Callable[[], gym.Env]], envs_per_worker: int = 1,
+                 start_method: str | None = None):
+        if not env_fns:
+            raise ValueError("env_fns is empty; give at least one environment constructor")
+        if int(envs_per_worker) < 1:
+            raise ValueError(f"envs_per_worker={envs_per_worker} must be >= 1")
+        k = int(envs_per_worker)
+        self.waiting = False
+        self.closed = False
+        if start_method is None:
+            start_method = "forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn"
+        ctx = mp.get_context(start_method)
+        groups = [list(env_fns[i:i + k]) for i in range(0, len(env_fns), k)]
+        #: (worker, index in the worker) of each environment
+        self._where = [(w, j) for w, g in enumerate(groups) for j in range(len(g))]
+        self._slices = []
+        start = 0
+        for g in groups:
+            self._slices.append((start, start + len(g)))
+            start += len(g)
+        self.remotes, work_remotes = zip(*[ctx.Pipe() for _ in groups])
+        self.processes = []
+        for work_remote, remote, group in zip(work_remotes, self.remotes, groups):
+            proc = ctx.Process(target=_worker, args=(work_remote, remote, PickledFns(group)), daemon=True)
+            proc.start()
+            self.processes.append(proc)
+            work_remote.close()
+        self.remotes[0].send(("get_spaces", None))
+        observation_space, action_space = self.remotes[0].recv()
+        super().__init__(len(env_fns), observation_space, action_space)
+
+    @property
+    def n_workers(self) -> int:
+        return len(self.remotes)
+
+    def step_async(self, actions: np.ndarray) -> None:
+        for remote, (lo, hi) in zip(self.remotes, self._slices):
+            remote.send(("step", actions[lo:hi]))
+        self.waiting = True
+
+    def step_wait(self):
+        results = [r for remote in self.remotes for r in remote.recv()]
+        self.waiting = False
+        obs, rews, dones, infos, self.reset_infos = zip(*results)
+        return _stack(obs, self.observation_space), np.stack(rews), np.stack(dones), list(infos)
+
+    def reset(self):
+        for remote, (lo, hi) in zip(self.remotes, self._slices):
+            remote.send(("reset", [(self._seeds[i], self._options[i]) for i in range(lo, hi)]))
+        results = [r for remote in self.remotes for r in remote.recv()]
+        obs, self.reset_infos = zip(*results)
+        self._reset_seeds()
+        self._reset_options()
+        return _stack(obs, self.observation_space)
+
+    def close(self) -> None:
+        if self.closed:
+            return
+        if self.waiting:
+            for remote in self.remotes:
+                remote.recv()
+        for remote in self.remotes:
+            remote.send(("close", None))
+        for proc in self.processes:
+            proc.join()
+        for remote in self.remotes:
+            remote.close()
+        self.closed = True
+
+    def _by_worker(self, indices: VecEnvIndices) -> list[tuple[int, list[int], list[int]]]:
+        """(worker, local indices, global indices) for the requested environments."""
+        groups: dict[int, tuple[list[int], list[int]]] = {}
+        for i in self._get_indices(indices):
+            w, j = self._where[i]
+            groups.setdefault(w, ([], []))
+            groups[w][0].append(j)
+            groups[w][1].append(i)
+        return [(w, loc, glob) for w, (loc, glob) in groups.items()]
+
+    def _ask(self, cmd: str, indices: VecEnvIndices, *extra) -> list[Any]:
+        plan = self._by_worker(indices)
+        for w, loc, _ in plan:
+            self.remotes[w].send((cmd, (loc, *extra)))
+        out: dict[int, Any] = {}
+        for w, _, glob in plan:
+            res = self.remotes[w].recv()
+            if isinstance(res, Exception):
+                raise res
+            out.update(zip(glob, res))
+        return [out[i] for i in self._get_indices(indices)]
+
+    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
+        return self._ask("get_attr", indices, attr_name)
+
+    def has_attr(self, attr_name: str) -> bool:
+        for remote in self.remotes:
+            remote.send(("has_attr", attr_name))
+        return all([remote.recv() for remote in self.remotes])
+
+    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
+        plan = self._by_worker(indices)
+        for w, loc, _ in plan:
+            self.remotes[w].send(("set_attr", (loc, attr_name, value)))
+        for w, _, _ in plan:
+            self.remotes[w].recv()
+
+    def env_method(self, method_name: str, *method_args, indices: VecEnvIndices = None, **method_kwargs) -> list[Any]:
+        return self._ask("env_method", indices, method_name, method_args, method_kwargs)
+
+    def env_is_wrapped(self, wrapper_class: type[gym.Wrapper], indices: VecEnvIndices = None) -> list[bool]:
+        return self._ask("is_wrapped", indices, wrapper_class)
+
+    def get_images(self) -> Sequence[np.ndarray | None]:
+        for remote in self.remotes:
+            remote.send(("render", None))
+        return [img for remote in self.remotes for img in remote.recv()]

@@ -1,0 +1,62 @@
+"""GroupedSubprocVecEnv against stable-baselines3's own DummyVecEnv (same semantics)."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.vec_env import DummyVecEnv
+
+from amputee_gym.env.grouped_vec_env import GroupedSubprocVecEnv
+
+
+def _make(rank):
+    def fn():
+        import amputee_gym  # noqa: F401  (registers the env in the worker)
+
+        # a short time limit, so that auto-resets happen within the test
+        return Monitor(gym.wrappers.TimeLimit(gym.make("AmputeeWalk-v0").unwrapped, max_episode_steps=15 + rank))
+    return fn
+
+
+def test_same_trajectories_as_dummy_vec_env_with_auto_reset_and_attributes():
+    fns = [_make(i) for i in range(5)]
+    grouped = GroupedSubprocVecEnv(fns, envs_per_worker=2)  # workers of 2, 2 and 1 envs
+    dummy = DummyVecEnv(fns)
+    assert grouped.n_workers == 3 and grouped.num_envs == 5
+    try:
+        for v in (grouped, dummy):
+            v.seed(7)
+        o_g, o_d = grouped.reset(), dummy.reset()
+        np.testing.assert_array_equal(o_g, o_d)
+        rng = np.random.default_rng(0)
+        resets = 0
+        for _ in range(40):
+            a = rng.uniform(-0.3, 0.3, (5, 1)).astype(np.float32)
+            g, d = grouped.step(a), dummy.step(a)
+            np.testing.assert_array_equal(g[0], d[0])  # observations
+            np.testing.assert_array_equal(g[2], d[2])  # dones
+            # rewards: DummyVecEnv keeps them as float32, SubprocVecEnv (and this) as float64
+            np.testing.assert_allclose(g[1], d[1], rtol=1e-6)
+            for ig, id_ in zip(g[3], d[3]):
+                assert ig.keys() == id_.keys()
+                if "terminal_observation" in ig:
+                    resets += 1
+                    np.testing.assert_array_equal(ig["terminal_observation"], id_["terminal_observation"])
+                    assert ig["TimeLimit.truncated"] == id_["TimeLimit.truncated"]
+        assert resets >= 5
+        assert grouped.get_attr("control_dt") == [0.02] * 5
+        grouped.set_attr("w_alive", 0.25, indices=[1, 4])
+        assert grouped.get_attr("w_alive") == [0.1, 0.25, 0.1, 0.1, 0.25]
+        assert grouped.env_method("nominal_action", indices=[3])[0].shape == (1,)
+        assert grouped.env_is_wrapped(Monitor) == [True] * 5
+        assert grouped.has_attr("foot_names") and not grouped.has_attr("no_such_attribute")
+    finally:
+        grouped.close()
+        dummy.close()
+
+
+def test_bad_arguments_name_the_fault():
+    with pytest.raises(ValueError, match="envs_per_worker=0"):
+        GroupedSubprocVecEnv([_make(0)], envs_per_worker=0)
+    with pytest.raises(ValueError, match="env_fns is empty"):
+        GroupedSubprocVecEnv([], envs_per_worker=2)
