@@ -1,0 +1,34 @@
+# A second fine-tune with step-length shaping, 5x stronger (w_step = 1000 /m^2),
+# from runs/hip_level_strides (--init-from): at w_step = 200 the steps stayed at
+# 0.23 m. At one speed the term now pays about as much per metre as the forward term.
+name: hip_level_strides2
+env:
+  model: amputee_walker
+  action_mode: hip
+  slope_deg: 0.0
+  control_dt: 0.02
+  forward_reward_weight: 6.0
+  step_length_reward_weight: 1000.0
+  energy_cost_weight: 0.5
+  alive_bonus: 0.5
+  max_hip_torque: 60.0
+  reset_noise_scale: 0.002
+max_episode_steps: 1000
+n_envs: 2
+seed: 0
+total_timesteps: 300000
+normalize: {norm_obs: true, norm_reward: true, clip_obs: 10.0, gamma: 0.99}
+ppo:
+  n_steps: 1024
+  batch_size: 128
+  n_epochs: 10
+  gamma: 0.99
+  gae_lambda: 0.95
+  learning_rate: 3.0e-4
+  clip_range: 0.2
+  ent_coef: 0.0
+  vf_coef: 0.5
+  max_grad_norm: 0.5
+  policy_kwargs: {net_arch: [64, 64], log_std_init: -1.5}
+eval: {freq_steps: 25000, episodes: 5}
+checkpoint: {freq_steps: 50000}
