@@ -33,6 +33,15 @@ def _time_env(make: Callable[[], Any], seconds: float, action: Callable[[Any], n
     env = make()
     env.reset(seed=0)
     rng = np.random.default_rng(0)
+    u = env.unwrapped
+    sim = getattr(u, "sim", None)
+    newton = [0, 0]  # iterations, steps (a reset clears the simulator's statistics)
+
+    def harvest():
+        if sim is not None:
+            newton[0] += sim.stats.iterations
+            newton[1] += sim.stats.solves
+
     n = 0
     t0 = time.perf_counter()
     while time.perf_counter() - t0 < seconds:
@@ -40,11 +49,12 @@ def _time_env(make: Callable[[], Any], seconds: float, action: Callable[[Any], n
         _, _, term, trunc, _ = env.step(a)
         n += 1
         if term or trunc:
+            harvest()
             env.reset()
     wall = time.perf_counter() - t0
-    u = env.unwrapped
+    harvest()
     dt = control_dt if control_dt is not None else getattr(u, "control_dt", None) or u.dt
-    iters = float(np.mean(u.sim.stats.history)) if hasattr(u, "sim") and u.sim.stats.history else float("nan")
+    iters = newton[0] / newton[1] if newton[1] else float("nan")
     out = {"env_steps_per_s": n / wall, "sim_s_per_wall_s": n * dt / wall, "control_dt_s": dt,
            "newton_iters_per_step": iters, "rss_mb": _rss_mb()}
     env.close()
