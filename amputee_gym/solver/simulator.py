@@ -71,8 +71,6 @@ class Simulator:
         else:
             self.cs = compile_model(model, formulation or self.settings.formulation)
         self.model = self.cs.model
-        #: 1.0 when the compiled step runs simplified Newton (Settings.newton)
-        self._simplified = 1.0 if self.settings.simplified_for(self.cs.n + self.cs.m) else 0.0
         self.events: list[Event] = []
         self.stats = StepStats()
         self.state: State | None = None
@@ -243,6 +241,11 @@ class Simulator:
         s.steps = self.state.steps + 1
         self.state = s
         return s
+
+    @property
+    def _simplified(self) -> float:
+        """1.0 when the compiled step runs simplified Newton (``Settings.newton``)."""
+        return 1.0 if self.settings.simplified_for(self.cs.n + self.cs.m) else 0.0
 
     def _event_flags(self, active: frozenset[str]) -> tuple[np.ndarray, np.ndarray]:
         """The event checks of hht_run for an active set (and the current armed feet):
