@@ -95,8 +95,8 @@ class AmputeeWalkEnv(gym.Env):
     the order of :attr:`foot_names`, zero in swing); on steps where something happened,
     ``events``: a list of (t [s], kind, name); on a fall ``termination``; on a solver
     failure ``sim_failure``. Kept to flat numbers and arrays: gymnasium's vector envs
-    merge every key of every worker's info at every step (measured: the info dict
-    cost 19 % of one async worker's throughput when it held nested lists).
+    merge every key of every worker's info at every step (measured: the info costs
+    17-19 % of one async worker's throughput; flattening it won back 2 %).
 
     ## Episode end
 
@@ -111,7 +111,8 @@ class AmputeeWalkEnv(gym.Env):
     ``model`` (name or path), ``action_mode``, ``slope_deg`` (a number, or a
     ``(low, high)`` range sampled per episode), ``control_dt`` [s], ``sim_dt`` [s],
     ``forward_reward_weight``, ``energy_cost_weight``, ``alive_bonus``,
-    ``step_length_reward_weight`` [1/m²], ``max_hip_torque`` [N·m], ``damping_bounds`` [N·s/m], ``reset_noise_scale``
+    ``step_length_reward_weight`` [1/m²], ``max_hip_torque`` [N·m],
+    ``damping_bounds`` [N·s/m], ``reset_noise_scale``
     (uniform noise on angles [rad] and rates [rad/s] of the start state; the passive
     cycle survives 0.003, half its episodes fall at 0.005),
     ``blas_threads`` (default 1: the process's BLAS thread pools are limited to one
