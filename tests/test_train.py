@@ -124,3 +124,27 @@ def test_eval_env_replaces_env_arguments_for_evaluation(tmp_path):
         assert "eval_env is a mapping" in str(exc)
     else:
         raise AssertionError("a non-mapping eval_env was accepted")
+
+
+def test_envs_per_worker_selects_the_grouped_vec_env(tmp_path):
+    sys.path.insert(0, str(ROOT / "train"))
+    import ppo
+
+    from amputee_gym.env.grouped_vec_env import GroupedSubprocVecEnv
+
+    cfg = ppo.load_config(_config(tmp_path, n_envs=4, envs_per_worker=2))
+    venv = ppo.build_vec_env(cfg, None)
+    try:
+        assert isinstance(venv, GroupedSubprocVecEnv) and venv.n_workers == 2 and venv.num_envs == 4
+        venv.seed(0)
+        obs = venv.reset()
+        obs2, rew, done, infos = venv.step(np.zeros((4, 1), dtype=np.float32))
+        assert obs.shape == obs2.shape == (4, 18) and np.all(np.isfinite(rew)) and len(infos) == 4
+    finally:
+        venv.close()
+    try:
+        ppo.load_config(_config(tmp_path, envs_per_worker=0))
+    except SystemExit as exc:
+        assert "envs_per_worker = 0" in str(exc)
+    else:
+        raise AssertionError("envs_per_worker = 0 was accepted")
