@@ -5,8 +5,12 @@ still follows what the parent's main module imports, which the forkserver preloa
 
 from __future__ import annotations
 
+from typing import Any, Sequence
+
 import cloudpickle
 import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
 
 
 class PickledFns:
@@ -20,6 +24,15 @@ class PickledFns:
 
     def __setstate__(self, state):
         self.var = cloudpickle.loads(state)
+
+
+def stack_obs(obs: Sequence[Any], space: spaces.Space) -> Any:
+    """Observations of several environments stacked along a new first axis."""
+    if isinstance(space, spaces.Dict):
+        return {k: np.stack([o[k] for o in obs]) for k in space.spaces}
+    if isinstance(space, spaces.Tuple):
+        return tuple(np.stack([o[i] for o in obs]) for i in range(len(space.spaces)))
+    return np.stack(obs)
 
 
 def _is_wrapped(env: gym.Env, cls: type) -> bool:
@@ -42,7 +55,9 @@ def worker(remote, parent_remote, fns) -> None:
         except (EOFError, KeyboardInterrupt):
             break
         if cmd == "step":
-            out = []
+            # the group's observations, rewards and dones go back stacked (one array
+            # each, built here in parallel rather than in the parent, which waits)
+            obs_l, rews, dones, infos = [], np.empty(len(envs)), np.empty(len(envs), dtype=bool), []
             for k, (env, action) in enumerate(zip(envs, data)):
                 obs, reward, terminated, truncated, info = env.step(action)
                 done = terminated or truncated
@@ -50,8 +65,10 @@ def worker(remote, parent_remote, fns) -> None:
                 if done:
                     info["terminal_observation"] = obs
                     obs, reset_infos[k] = env.reset()
-                out.append((obs, reward, done, info, reset_infos[k]))
-            remote.send(out)
+                obs_l.append(obs)
+                rews[k], dones[k] = reward, done
+                infos.append(info)
+            remote.send((stack_obs(obs_l, envs[0].observation_space), rews, dones, infos, reset_infos))
         elif cmd == "reset":
             out = []
             for k, (env, (seed, options)) in enumerate(zip(envs, data)):

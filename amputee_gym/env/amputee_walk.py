@@ -271,19 +271,21 @@ class AmputeeWalkEnv(gym.Env):
         a = np.asarray(action, dtype=np.float64).reshape(-1)
         if a.shape != self.action_space.shape:
             raise ValueError(f"action has shape {a.shape}; {self.action_mode!r} mode needs {self.action_space.shape}")
-        if not np.all(np.isfinite(a)):
-            raise ValueError(f"action {a.tolist()} contains NaN or infinity; actions must be finite numbers in [-1, 1]")
-        a = np.clip(a, -1.0, 1.0)
-        self.last_action = a
+        vals = a.tolist()  # at most 3 numbers: Python arithmetic beats numpy's per-call cost
+        for x in vals:
+            if not math.isfinite(x):
+                raise ValueError(f"action {vals} contains NaN or infinity; actions must be finite numbers in [-1, 1]")
+        vals = [min(max(x, -1.0), 1.0) for x in vals]
+        self.last_action = np.array(vals)
         k = 0
         if self._p_hip is not None:
-            p[self._p_hip] = a[0] * self.max_hip_torque
+            p[self._p_hip] = vals[0] * self.max_hip_torque
             k = 1
         if self._p_damping:
             lo, hi = self.damping_bounds
             for i_flex, i_ext in self._p_damping:
-                p[i_flex] = lo + (a[k] + 1) / 2 * (hi - lo)
-                p[i_ext] = lo + (a[k + 1] + 1) / 2 * (hi - lo)
+                p[i_flex] = lo + (vals[k] + 1) / 2 * (hi - lo)
+                p[i_ext] = lo + (vals[k + 1] + 1) / 2 * (hi - lo)
 
     # ---------------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -398,7 +400,7 @@ class AmputeeWalkEnv(gym.Env):
             s0.p = p
             s0._g = None  # the forces changed with the parameters: drop the cached ones
             s0._aux = None
-        x0 = self._hip_xy()[0]
+        x0 = float(self._hip_xy()[0])  # Python floats: the info pickles to workers' parents
         e0 = s0.energy
         solver_error = None
         try:
@@ -422,7 +424,7 @@ class AmputeeWalkEnv(gym.Env):
             elif ev.kind in ("knee_stop_on", "constraint_on"):
                 self.knee_events += 1
         dt = self.control_dt
-        x1 = self._hip_xy()[0]
+        x1 = float(self._hip_xy()[0])
         v = (x1 - x0) / dt
         P_act = pos_work / dt
         P_hyd = hyd / dt

@@ -23,16 +23,17 @@ import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
-from ._vec_worker import PickledFns
+from ._vec_worker import PickledFns, stack_obs
 from ._vec_worker import worker as _worker
 
 
-def _stack(obs: Sequence[Any], space: spaces.Space) -> Any:
+def _concat(parts: Sequence[Any], space: spaces.Space) -> Any:
+    """Stacked observations of the workers' groups joined along the first axis."""
     if isinstance(space, spaces.Dict):
-        return {k: np.stack([o[k] for o in obs]) for k in space.spaces}
+        return {k: np.concatenate([o[k] for o in parts]) for k in space.spaces}
     if isinstance(space, spaces.Tuple):
-        return tuple(np.stack([o[i] for o in obs]) for i in range(len(space.spaces)))
-    return np.stack(obs)
+        return tuple(np.concatenate([o[i] for o in parts]) for i in range(len(space.spaces)))
+    return np.concatenate(parts)
 
 
 class GroupedSubprocVecEnv(VecEnv):
@@ -83,10 +84,12 @@ class GroupedSubprocVecEnv(VecEnv):
         self.waiting = True
 
     def step_wait(self):
-        results = [r for remote in self.remotes for r in remote.recv()]
+        parts = [remote.recv() for remote in self.remotes]
         self.waiting = False
-        obs, rews, dones, infos, self.reset_infos = zip(*results)
-        return _stack(obs, self.observation_space), np.stack(rews), np.stack(dones), list(infos)
+        obs, rews, dones, infos, reset_infos = zip(*parts)
+        self.reset_infos = [r for group in reset_infos for r in group]
+        return (_concat(obs, self.observation_space), np.concatenate(rews), np.concatenate(dones),
+                [i for group in infos for i in group])
 
     def reset(self):
         for remote, (lo, hi) in zip(self.remotes, self._slices):
@@ -95,7 +98,7 @@ class GroupedSubprocVecEnv(VecEnv):
         obs, self.reset_infos = zip(*results)
         self._reset_seeds()
         self._reset_options()
-        return _stack(obs, self.observation_space)
+        return stack_obs(obs, self.observation_space)
 
     def close(self) -> None:
         if self.closed:

@@ -157,6 +157,15 @@ class CompiledSystem:
         self._work = np.zeros(4 * nn * nn + nn + 2 * max(m, 1) + max(m, 1) * nn + (nn + m) ** 2)
         self._st_ptr = [b.ctypes.data for b in self._st_in] + [b.ctypes.data for b in self._st_out] \
             + [self._work.ctypes.data]
+        # buffers of hht_run, in its argument order (rows, settings, p, z, zd, zdd, lam,
+        # g, M, aux, ledger, unilateral flags, foot flags, info): measured, taking the
+        # addresses of fresh arrays cost ~3 µs each, 50 µs a call, 15 % of an env step
+        nf = len(self.model.feet)
+        self._run_buf = [np.zeros(max(m, 1), dtype=np.int32), np.zeros(8), np.zeros(max(len(self.param_names), 1)),
+                         np.zeros(nn), np.zeros(nn), np.zeros(nn), np.zeros(max(m, 1)), np.zeros(nn),
+                         np.zeros(nn * nn), np.zeros(2 * nq + 4 + 2 * nu), np.zeros(4), np.zeros(max(3 * nu, 1)),
+                         np.zeros(max(4 * nf, 1)), np.zeros(4)]
+        self._run_ptr = [b.ctypes.data for b in self._run_buf]
 
     # ---- parameters --------------------------------------------------------------------
     def rows_for(self, active: frozenset[str]) -> np.ndarray:
@@ -234,26 +243,44 @@ class CompiledSystem:
         P = self._st_ptr
         code = self._step(P[0], P[1], P[2], P[3], P[4], P[5], P[6], na, P[7], P[8], P[9], P[10], P[11], P[12],
                           P[13], P[14], P[15], P[16])
-        aux = self._aux_dict(o[7]) if code == 0 else None
-        if aux is not None:
-            aux["raw"] = o[7].copy()
+        aux = self._aux_dict(o[7].copy()) if code == 0 else None
         return (code, o[0][:n].copy(), o[1][:n].copy(), o[2][:n].copy(), o[3][:m].copy(), o[4][:n].copy(),
                 o[5][: n * n].reshape(n, n).copy(), int(o[6][0]), float(o[6][1]), aux)
 
     def hht_run(self, n_steps: int, rows: np.ndarray, settings: tuple, p: np.ndarray, z: np.ndarray,
                 zd: np.ndarray, zdd: np.ndarray, lam: np.ndarray, g: np.ndarray, Mn: np.ndarray, aux: np.ndarray,
-                ledger: np.ndarray, uni: np.ndarray, feet: np.ndarray) -> tuple[int, int, int, float]:
-        """Up to ``n_steps`` event-free compiled steps (``hht_step.c::hht_run``); the
-        state arrays are updated in place. Returns (steps done, Newton iterations,
-        stop reason, residual)."""
-        info = np.zeros(4)
-        r = np.ascontiguousarray(rows, dtype=np.int32)
-        st = np.asarray(settings, dtype=float)
-        self._run(int(n_steps), r.ctypes.data, len(rows), st.ctypes.data, p.ctypes.data, z.ctypes.data,
-                  zd.ctypes.data, zdd.ctypes.data, lam.ctypes.data, g.ctypes.data, Mn.ctypes.data, aux.ctypes.data,
-                  ledger.ctypes.data, len(uni) // 3, uni.ctypes.data, len(feet) // 4, feet.ctypes.data,
-                  info.ctypes.data, self._work.ctypes.data)
-        return int(info[0]), int(info[1]), int(info[2]), float(info[3])
+                ledger: np.ndarray, uni: np.ndarray, feet: np.ndarray):
+        """Up to ``n_steps`` event-free compiled steps (``hht_step.c::hht_run``) from the
+        state (z, ż, z̈, λ, generalized force g, mass matrix M, raw aux, energy ledger);
+        the inputs are not modified. Returns (steps done, Newton iterations, stop
+        reason, residual, new state): the new state is None when no step was done,
+        else fresh arrays (z, ż, z̈, λ, g, M (n × n), aux, ledger)."""
+        n, m = self.n, self.m
+        B = self._run_buf
+        na = len(rows)
+        B[0][:na] = rows
+        B[1][:] = settings
+        B[2][: len(p)] = p
+        B[3][:n] = z
+        B[4][:n] = zd
+        B[5][:n] = zdd
+        B[6][:m] = lam
+        B[7][:n] = g
+        B[8][: n * n] = Mn.ravel()
+        B[9][:] = aux
+        B[10][:] = ledger
+        B[11][: len(uni)] = uni
+        B[12][: len(feet)] = feet
+        P = self._run_ptr
+        self._run(int(n_steps), P[0], na, P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10],
+                  len(uni) // 3, P[11], len(feet) // 4, P[12], P[13], self._st_ptr[-1])
+        info = B[13]
+        done = int(info[0])
+        new = None
+        if done:
+            new = (B[3][:n].copy(), B[4][:n].copy(), B[5][:n].copy(), B[6][:m].copy(), B[7][:n].copy(),
+                   B[8][: n * n].reshape(n, n).copy(), B[9].copy(), B[10].copy())
+        return done, int(info[1]), int(info[2]), float(info[3]), new
 
     def aux(self, z: np.ndarray, zd: np.ndarray, p: np.ndarray) -> dict[str, np.ndarray | float]:
         """Absolute q [m, rad], q̇, V [J], dissipated power [W], actuator power [W],
@@ -264,16 +291,16 @@ class CompiledSystem:
         b[4][: len(p)] = p
         ip = self._in_ptr
         self._fns["aux"](ip[0], ip[1], ip[4], self._aux_ptr)
-        d = self._aux_dict(self._aux_out)
-        d["raw"] = self._aux_out.copy()
-        return d
+        return self._aux_dict(self._aux_out.copy())
 
     def _aux_dict(self, o: np.ndarray) -> dict[str, np.ndarray | float]:
+        """The aux dictionary over a raw aux vector ``o``, which it keeps as ``"raw"``:
+        its arrays are views of ``o``, so ``o`` must be a fresh array owned by the caller."""
         nq, nu = self.nq, len(self.unilateral_names)
+        V, P_diss, P_act, P_hyd = o[2 * nq:2 * nq + 4].tolist()
         return {
-            "q": o[:nq].copy(), "qd": o[nq:2 * nq].copy(), "V": float(o[2 * nq]),
-            "P_diss": float(o[2 * nq + 1]), "P_act": float(o[2 * nq + 2]), "P_hyd": float(o[2 * nq + 3]),
-            "H": o[2 * nq + 4:2 * nq + 4 + nu].copy(), "Hd": o[2 * nq + 4 + nu:].copy(),
+            "q": o[:nq], "qd": o[nq:2 * nq], "V": V, "P_diss": P_diss, "P_act": P_act, "P_hyd": P_hyd,
+            "H": o[2 * nq + 4:2 * nq + 4 + nu], "Hd": o[2 * nq + 4 + nu:], "raw": o,
         }
 
     def positions(self, z: np.ndarray, p: np.ndarray) -> np.ndarray:

@@ -286,27 +286,24 @@ class Simulator:
             aux = getattr(s, "_aux", None)
             if aux is None or "raw" not in aux:
                 aux = cs.aux(s.z, s.zd, s.p)
-            z, zd, zdd, lam = s.z.copy(), s.zd.copy(), s.zdd.copy(), s.lam.copy()
-            gv, Mn, raw = g[0].copy(), np.ascontiguousarray(g[1]).copy(), aux["raw"].copy()
             e = s.energy
-            ledger = np.array([e.dissipated, e.actuator_work, e.hydraulic, e.positive_actuator_work])
+            ledger = (e.dissipated, e.actuator_work, e.hydraulic, e.positive_actuator_work)
             key = (s.active, frozenset(self._armed))
             flags = self._run_flags.get(key)
             if flags is None:
                 flags = self._run_flags[key] = self._event_flags(s.active)
-            done, iters, reason, res = cs.hht_run(left, active_rows(cs, s.active), settings, s.p, z, zd, zdd, lam, gv,
-                                                  Mn, raw, ledger, flags[0], flags[1])
+            done, iters, reason, res, new = cs.hht_run(left, active_rows(cs, s.active), settings, s.p, s.z, s.zd,
+                                                       s.zdd, s.lam, g[0], g[1], aux["raw"], ledger, flags[0], flags[1])
             if done:
-                t = s.t
-                for _ in range(done):
-                    t += st.dt
+                z, zd, zdd, lam, gv, Mn, raw, led = new
                 en = e.copy()
-                en.dissipated, en.actuator_work, en.hydraulic, en.positive_actuator_work = (float(x) for x in ledger)
+                en.dissipated, en.actuator_work, en.hydraulic, en.positive_actuator_work = (float(x) for x in led)
+                t = s.t
+                for _ in range(done):  # summed step by step, as step() does
+                    t += st.dt
                 s1 = State(t, z, zd, zdd, lam, s.p, s.active, en, s.steps + done)
                 s1._g = (gv, Mn)  # type: ignore[attr-defined]
-                d = cs._aux_dict(raw)
-                d["raw"] = raw
-                s1._aux = d  # type: ignore[attr-defined]
+                s1._aux = cs._aux_dict(raw)  # type: ignore[attr-defined]
                 self.state = s1
                 self.stats.iterations += iters
                 self.stats.solves += done
