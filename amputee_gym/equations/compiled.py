@@ -29,7 +29,7 @@ import numpy as np
 from ..model.model import Model
 from . import codegen
 
-GENERATOR_VERSION = "6"
+GENERATOR_VERSION = "7"
 STEP_SOURCE = Path(__file__).with_name("hht_step.c")
 # read once at import, so that a process keeps building and keying the step its own
 # ctypes signatures were written for, even if the file is edited while it runs
@@ -120,7 +120,7 @@ class CompiledSystem:
         step.restype = ctypes.c_int
         self._step = step
         run = fns["_lib"].hht_run
-        run.argtypes = [ctypes.c_int, ctypes.c_void_p, ctypes.c_int] + [ctypes.c_void_p] * 10 + [ctypes.c_int, ctypes.c_void_p, ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]
+        run.argtypes = [ctypes.c_int, ctypes.c_void_p, ctypes.c_int] + [ctypes.c_void_p] * 10 + [ctypes.c_int, ctypes.c_void_p, ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]
         run.restype = ctypes.c_int
         self._run = run
         n, m, nq, nu = self.n, self.m, self.nq, len(self.unilateral_names)
@@ -164,7 +164,8 @@ class CompiledSystem:
         self._run_buf = [np.zeros(max(m, 1), dtype=np.int32), np.zeros(8), np.zeros(max(len(self.param_names), 1)),
                          np.zeros(nn), np.zeros(nn), np.zeros(nn), np.zeros(max(m, 1)), np.zeros(nn),
                          np.zeros(nn * nn), np.zeros(2 * nq + 4 + 2 * nu), np.zeros(4), np.zeros(max(3 * nu, 1)),
-                         np.zeros(max(4 * nf, 1)), np.zeros(4)]
+                         np.zeros(max(4 * nf, 1)), np.zeros(4),
+                         np.zeros(5 * nn + max(m, 1) + nn * nn + 2 * nq + 4 + 2 * nu + 2)]
         self._run_ptr = [b.ctypes.data for b in self._run_buf]
 
     # ---- parameters --------------------------------------------------------------------
@@ -252,9 +253,14 @@ class CompiledSystem:
                 ledger: np.ndarray, uni: np.ndarray, feet: np.ndarray):
         """Up to ``n_steps`` event-free compiled steps (``hht_step.c::hht_run``) from the
         state (z, ż, z̈, λ, generalized force g, mass matrix M, raw aux, energy ledger);
-        the inputs are not modified. Returns (steps done, Newton iterations, stop
-        reason, residual, new state): the new state is None when no step was done,
-        else fresh arrays (z, ż, z̈, λ, g, M (n × n), aux, ledger)."""
+        the inputs are not modified.
+
+        Returns (steps done, Newton iterations, stop reason, residual, new state, feet
+        armed, trial): the new state is None when no step was done, else fresh arrays
+        (z, ż, z̈, λ, g, M (n × n), aux, ledger); ``feet armed`` the foot flags' armed
+        column after the run (0/1 per foot); ``trial``, when an event check fired
+        (reason 1), the uncommitted step that fired it as (z, ż, z̈, λ, g, M, aux,
+        iterations, residual), else None."""
         n, m = self.n, self.m
         B = self._run_buf
         na = len(rows)
@@ -273,14 +279,22 @@ class CompiledSystem:
         B[12][: len(feet)] = feet
         P = self._run_ptr
         self._run(int(n_steps), P[0], na, P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10],
-                  len(uni) // 3, P[11], len(feet) // 4, P[12], P[13], self._st_ptr[-1])
+                  len(uni) // 3, P[11], len(feet) // 4, P[12], P[13], self._st_ptr[-1], P[14])
         info = B[13]
-        done = int(info[0])
+        done, reason = int(info[0]), int(info[2])
         new = None
         if done:
             new = (B[3][:n].copy(), B[4][:n].copy(), B[5][:n].copy(), B[6][:m].copy(), B[7][:n].copy(),
                    B[8][: n * n].reshape(n, n).copy(), B[9].copy(), B[10].copy())
-        return done, int(info[1]), int(info[2]), float(info[3]), new
+        trial = None
+        if reason == 1:
+            t = B[14]
+            k = 3 * n + m + n + n * n
+            na_ = len(B[9])
+            trial = (t[:n].copy(), t[n:2 * n].copy(), t[2 * n:3 * n].copy(), t[3 * n:3 * n + m].copy(),
+                     t[3 * n + m:4 * n + m].copy(), t[4 * n + m:k].reshape(n, n).copy(), t[k:k + na_].copy(),
+                     int(t[k + na_]), float(t[k + na_ + 1]))
+        return done, int(info[1]), reason, float(info[3]), new, B[12][3:len(feet):4].copy(), trial
 
     def aux(self, z: np.ndarray, zd: np.ndarray, p: np.ndarray) -> dict[str, np.ndarray | float]:
         """Absolute q [m, rad], q̇, V [J], dissipated power [W], actuator power [W],

@@ -244,14 +244,19 @@ int hht_solve(const double *z_n, const double *zd_n, const double *zdd_n, const 
  *      2 active multiplier (latched, no check), 3 active multiplier; sign = +1 when
  *      H < 0 is violated. feet: per foot, [mode, y_index, row_y, armed] with mode 0
  *      swing, 1 stance. arm_height in settings[6].
+ *      A swing foot that rises above arm_height is armed here (feet[4f+3] = 1, read
+ *      back by the caller) without stopping the run.
  * work: as hht_solve's.
  * info out: [steps_done, newton_iterations, stop_reason, residual];
  *      stop_reason 0 all done, 1 event check fired, 2 Newton failed.
+ * trial out (stop_reason 1): the step that fired, uncommitted: z1, zd1, a (NZ each),
+ *      lam (NM), g1 (NZ), M1 (NZ*NZ), aux1 (NAUX), Newton iterations, residual; the
+ *      caller's event logic starts from it instead of solving the step again.
  */
 int hht_run(int n_steps, const int *rows, int na, const double *settings, const double *p,
             double *z, double *zd, double *zdd, double *lam, double *g, double *Mn, double *aux_cur,
-            double *ledger, int nuni, const double *uni, int nfeet, const double *feet, double *info,
-            double *work) {
+            double *ledger, int nuni, const double *uni, int nfeet, double *feet, double *info,
+            double *work, double *trial) {
   const double h = settings[0], arm_height = settings[6];
   double z1[NZ > 0 ? NZ : 1], zd1[NZ > 0 ? NZ : 1], a[NZ > 0 ? NZ : 1], lam1[NM > 0 ? NM : 1];
   double g1[NZ > 0 ? NZ : 1], M1[NZ * NZ > 0 ? NZ * NZ : 1], aux1[NAUX], oi[2];
@@ -282,10 +287,26 @@ int hht_run(int n_steps, const int *rows, int na, const double *settings, const 
       int mode = (int)feet[4 * f], iy = (int)feet[4 * f + 1], ry = (int)feet[4 * f + 2];
       int armed = (int)feet[4 * f + 3];
       double y0 = aux_cur[iy], y1 = aux1[iy];
-      if (mode == 0 && ((y0 >= 0.0 && y1 < 0.0) || (!armed && y1 > arm_height))) fire = 1;
+      if (mode == 0 && !armed && y1 > arm_height) feet[4 * f + 3] = 1.0;  /* armed */
+      if (mode == 0 && y0 >= 0.0 && y1 < 0.0) fire = 1;
       if (mode == 1 && ry >= 0 && lam1[ry] > 0.0) fire = 1;
     }
-    if (fire) { info[0] = done; info[1] = iters; info[2] = 1; info[3] = res; return 1; }
+    if (fire) {
+      double *t = trial;
+      for (int i = 0; i < NZ; i++) { t[i] = z1[i]; t[NZ + i] = zd1[i]; t[2 * NZ + i] = a[i]; }
+      t += 3 * NZ;
+      for (int k = 0; k < NM; k++) t[k] = lam1[k];
+      t += NM;
+      for (int i = 0; i < NZ; i++) t[i] = g1[i];
+      t += NZ;
+      for (int i = 0; i < NZ * NZ; i++) t[i] = M1[i];
+      t += NZ * NZ;
+      for (int i = 0; i < NAUX; i++) t[i] = aux1[i];
+      t[NAUX] = oi[0];
+      t[NAUX + 1] = oi[1];
+      info[0] = done; info[1] = iters; info[2] = 1; info[3] = res;
+      return 1;
+    }
     /* commit: energy ledger by the trapezoidal rule, as Simulator._trial */
     double wa = 0.5 * h * (aux_cur[iP + 2] + aux1[iP + 2]);
     ledger[0] += 0.5 * h * (aux_cur[iP + 1] + aux1[iP + 1]);

@@ -6,7 +6,7 @@ a step changes; it can be copied, saved and restored.
 Events within a step (all located in time, then the step is redone up to them):
 
 - penalty unilateral constraint activation, (4.16) ``Δt_mod = Δt·H(t)/(H(t) − H(t+Δt))``
-  as the first estimate, refined by regula falsi to ``event_tol``;
+  as the first estimate, refined by regula falsi (Illinois variant) to ``event_tol``;
 - penalty deactivation (4.17): when ``H(t+Δt)·H(t) < 0`` in an active step, the step is
   re-solved with p = 0, and kept inactive unless H is still violated;
 - multiplier unilateral constraints (the source's scheme 4.1): activation at the
@@ -52,6 +52,37 @@ class Event:
     name: str
     data: dict[str, Any] = field(default_factory=dict)
     state: State | None = None  # the state just after the event (heel strikes)
+
+
+def _hermite_root(lo: float, hi: float, flo: float, dlo: float, fhi: float, dhi: float) -> float:
+    """A root in [lo, hi] of the cubic Hermite interpolant of values ``flo < 0 <= fhi``
+    and slopes ``dlo``, ``dhi``: safeguarded Newton, bisection where Newton leaves the
+    bracket (the cubic changes sign on it, so a root is always found)."""
+    L = hi - lo
+    if L <= 0:
+        return hi
+    a, b = flo, fhi  # in u = (t − lo)/L: p(u) = c0 + c1 u + c2 u² + c3 u³
+    ma, mb = dlo * L, dhi * L
+    c0, c1 = a, ma
+    c2 = 3 * (b - a) - 2 * ma - mb
+    c3 = 2 * (a - b) + ma + mb
+    ul, uh = 0.0, 1.0
+    u = a / (a - b) if a != b else 0.5  # the linear estimate (4.16) to start from
+    for _ in range(60):
+        pu = c0 + u * (c1 + u * (c2 + u * c3))
+        if pu < 0:
+            ul = u
+        else:
+            uh = u
+        dp = c1 + u * (2 * c2 + 3 * u * c3)
+        un = u - pu / dp if dp != 0 else -1.0
+        if not (ul < un < uh):
+            un = 0.5 * (ul + uh)
+        if abs(un - u) < 1e-14 or uh - ul < 1e-14:
+            u = un
+            break
+        u = un
+    return lo + u * L
 
 
 class Simulator:
@@ -182,8 +213,12 @@ class Simulator:
             s1, iters, res = hht_step(self.cs, self.settings, s, h, rows, g_n)
             s1._g = generalized_force_current(self.cs, s1)  # type: ignore[attr-defined]
             a1 = self.cs.aux(s1.z, s1.zd, s1.p)
+        return self._finish_trial(s, s1, h, a1, res), iters
+
+    def _finish_trial(self, s: State, s1: State, h: float, a1: dict, res: float) -> State:
+        """A solved step's energy ledger (trapezoidal work of the dissipation and
+        actuator powers from ``s`` to ``s1``) and cached aux."""
         self.stats.worst_residual = max(self.stats.worst_residual, res)
-        # energy bookkeeping: trapezoidal work of the dissipation and actuator powers
         a0 = getattr(s, "_aux", None) or self.cs.aux(s.z, s.zd, s.p)
         e = s.energy.copy()
         e.dissipated += 0.5 * h * (a0["P_diss"] + a1["P_diss"])
@@ -196,7 +231,7 @@ class Simulator:
         s1.p = s.p.copy()
         s1._aux = a1  # type: ignore[attr-defined]
         s._aux = a0  # type: ignore[attr-defined]
-        return s1, iters
+        return s1
 
     def _solve_cut(self, s: State, h: float) -> tuple[State, float]:
         """A converged step from ``s`` of length ``h`` or less (cut in halves on failure)."""
@@ -219,8 +254,9 @@ class Simulator:
                 self.events.append(Event(s.t, "step_cut", "newton", {"h": h / 2, "detail": detail}))
                 h /= 2
 
-    def step(self, dt: float | None = None) -> State:
-        """Advance the state by ``dt`` [s] (default ``settings.dt``), handling events."""
+    def step(self, dt: float | None = None, _first: State | None = None) -> State:
+        """Advance the state by ``dt`` [s] (default ``settings.dt``), handling events.
+        (``_first``: the already solved first trial of length dt, from hht_run.)"""
         if self.state is None:
             raise RuntimeError("call reset() before step()")
         dt = self.settings.dt if dt is None else float(dt)
@@ -235,7 +271,10 @@ class Simulator:
             if guard > 10000:
                 raise SolverError(s.t, target - s.t, float("nan"), "too many sub-steps (event chattering)")
             # the first try is exactly dt (as the compiled fast path takes it)
-            s1, h = self._solve_cut(s, dt if guard == 1 else target - s.t)
+            if guard == 1 and _first is not None:
+                s1, h = _first, dt
+            else:
+                s1, h = self._solve_cut(s, dt if guard == 1 else target - s.t)
             s = self._handle_events(s, s1, h)
             self.stats.substeps += 1
         s.steps = self.state.steps + 1
@@ -292,8 +331,12 @@ class Simulator:
             flags = self._run_flags.get(key)
             if flags is None:
                 flags = self._run_flags[key] = self._event_flags(s.active)
-            done, iters, reason, res, new = cs.hht_run(left, active_rows(cs, s.active), settings, s.p, s.z, s.zd,
-                                                       s.zdd, s.lam, g[0], g[1], aux["raw"], ledger, flags[0], flags[1])
+            done, iters, reason, res, new, armed, trial = cs.hht_run(
+                left, active_rows(cs, s.active), settings, s.p, s.z, s.zd, s.zdd, s.lam, g[0], g[1], aux["raw"],
+                ledger, flags[0], flags[1])
+            for f, on in zip(self._feet, armed):  # feet that hht_run armed on their way up
+                if on and f.name not in self._armed:
+                    self._armed.add(f.name)
             if done:
                 z, zd, zdd, lam, gv, Mn, raw, led = new
                 en = e.copy()
@@ -310,7 +353,17 @@ class Simulator:
                 self.stats.history.extend([iters / done] * done)
                 left -= done
             if left > 0 and reason != 0:
-                self.step()
+                first = None
+                if reason == 1:  # the step that fired, as _trial would have solved it
+                    s = self.state
+                    z1, zd1, a, lam, g1, M1, raw1, it1, res1 = trial
+                    first = State(s.t + st.dt, z1, zd1, a, lam, s.p, s.active, s.energy, s.steps + 1)
+                    first._g = (g1, M1)  # type: ignore[attr-defined]
+                    first = self._finish_trial(s, first, st.dt, cs._aux_dict(raw1), res1)
+                    self.stats.iterations += it1
+                    self.stats.solves += 1
+                    self.stats.history.append(it1)
+                self.step(_first=first)
                 left -= 1
         return self.state
 
@@ -321,25 +374,32 @@ class Simulator:
         """Signed distance into the violated side of unilateral k (> 0 violated)."""
         return -self._uni[k].sign * float(aux["H"][k])
 
-    def _locate(self, s: State, h: float, fn, f0: float, f1: float) -> tuple[State, float]:
-        """Redo the step from ``s`` to the zero of ``fn`` (located by (4.16), refined
-        by regula falsi). ``fn(state) -> float`` is negative before the event."""
+    def _locate(self, s: State, h: float, fn, f0: tuple[float, float],
+                f1: tuple[float, float]) -> tuple[State, float]:
+        """Redo the step from ``s`` to the zero of ``fn`` (``fn(aux) -> (f, ḟ)``, f < 0
+        before the event; ``f0``, ``f1`` its values at the step's two ends).
+
+        The source's first estimate (4.16) is the linear one; the event functions here
+        (a knee closing on its stop while it accelerates, a falling foot) are curved
+        enough that it took 4-8 re-solves to reach ``event_tol``. Each estimate is
+        instead the root of the cubic Hermite interpolant of f and ḟ on the current
+        bracket (the rates come with every state), which the bracket then shrinks to."""
         lo, hi = 0.0, h
-        flo, fhi = f0, f1
+        (flo, dlo), (fhi, dhi) = f0, f1
         best = None
         for _ in range(self.settings.event_iter):
-            # (4.16) Δt_mod = Δt·H(t)/(H(t) − H(t+Δt)) on the current bracket
-            tm = lo + (hi - lo) * flo / (flo - fhi) if flo != fhi else 0.5 * (lo + hi)
-            tm = min(max(tm, lo + 1e-3 * (hi - lo)), hi - 1e-3 * (hi - lo)) if hi - lo > 1e-14 else hi
+            tm = _hermite_root(lo, hi, flo, dlo, fhi, dhi)
+            # kept off the bracket's ends (a margin small against the estimates' error)
+            tm = min(max(tm, lo + 1e-6 * (hi - lo)), hi - 1e-6 * (hi - lo)) if hi - lo > 1e-14 else hi
             s_m, tm = self._solve_cut(s, tm)
-            fm = fn(s_m)
+            fm, dm = fn(s_m._aux)  # type: ignore[attr-defined]
             best = (s_m, tm)
             if abs(fm) <= self.settings.event_tol:
                 break
             if fm < 0:
-                lo, flo = tm, fm
+                lo, flo, dlo = tm, fm, dm
             else:
-                hi, fhi = tm, fm
+                hi, fhi, dhi = tm, fm, dm
             if hi - lo < 1e-13:
                 break
         return best
@@ -374,14 +434,14 @@ class Simulator:
             frac, kind, k = min(cands)
             if kind == "unilateral":
                 u = self._uni[k]
-                s_e, _ = self._locate(s, h, lambda st: self._violation(cs.aux(st.z, st.zd, st.p), k),
-                                      self._violation(a0, k),
-                                      self._violation(a1, k))
+                sg = -u.sign
+                fn = lambda a: (sg * float(a["H"][k]), sg * float(a["Hd"][k]))  # noqa: E731
+                s_e, _ = self._locate(s, h, fn, fn(a0), fn(a1))
                 return self._activate_unilateral(s_e, u)
             foot = self._feet[k]
             iy = self._foot_xy[foot.name][1]
-            s_e, _ = self._locate(s, h, lambda st: -float(cs.aux(st.z, st.zd, st.p)["q"][iy]),
-                                  -float(a0["q"][iy]), -float(a1["q"][iy]))
+            fn = lambda a: (-float(a["q"][iy]), -float(a["qd"][iy]))  # noqa: E731
+            s_e, _ = self._locate(s, h, fn, fn(a0), fn(a1))
             return self.heel_strike(s_e, foot.name)
         return self._end_of_step_checks(s, s1, h)
 
