@@ -39,6 +39,10 @@ def test_same_trajectories_as_dummy_vec_env_with_auto_reset_and_attributes():
             np.testing.assert_allclose(g[1], d[1], rtol=1e-6)
             for ig, id_ in zip(g[3], d[3]):
                 assert ig.keys() == id_.keys()
+                # info arrays travel stacked per worker and come back one row per env
+                np.testing.assert_array_equal(ig["ground_reaction_N"], id_["ground_reaction_N"])
+                assert ig["ground_reaction_N"].shape == (2, 2)
+                assert ig["time_s"] == id_["time_s"] and ig["heel_strikes"] == id_["heel_strikes"]
                 if "terminal_observation" in ig:
                     resets += 1
                     np.testing.assert_array_equal(ig["terminal_observation"], id_["terminal_observation"])
@@ -53,6 +57,20 @@ def test_same_trajectories_as_dummy_vec_env_with_auto_reset_and_attributes():
     finally:
         grouped.close()
         dummy.close()
+
+
+def test_info_arrays_split_and_join_back():
+    from amputee_gym.env._vec_worker import join_info_arrays, split_info_arrays
+
+    infos = [{"a": np.full(2, float(k)), "b": k, "c": np.zeros(k + 1)} for k in range(3)]
+    infos[1]["only_here"] = np.ones(3)
+    out, stacked = split_info_arrays([dict(i) for i in infos])
+    assert set(stacked) == {"a"}  # "c" differs in shape, "only_here" is not in every info
+    back = join_info_arrays(out, stacked)
+    for i, j in zip(back, infos):
+        assert i.keys() == j.keys()
+        for k in i:
+            np.testing.assert_array_equal(i[k], j[k])
 
 
 def test_bad_arguments_name_the_fault():

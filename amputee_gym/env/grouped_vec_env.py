@@ -23,7 +23,7 @@ import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
-from ._vec_worker import PickledFns, stack_obs
+from ._vec_worker import PickledFns, join_info_arrays, stack_obs
 from ._vec_worker import worker as _worker
 
 
@@ -86,10 +86,10 @@ class GroupedSubprocVecEnv(VecEnv):
     def step_wait(self):
         parts = [remote.recv() for remote in self.remotes]
         self.waiting = False
-        obs, rews, dones, infos, reset_infos = zip(*parts)
+        obs, rews, dones, infos, stacked, reset_infos = zip(*parts)
         self.reset_infos = [r for group in reset_infos for r in group]
         return (_concat(obs, self.observation_space), np.concatenate(rews), np.concatenate(dones),
-                [i for group in infos for i in group])
+                [i for group, arrays in zip(infos, stacked) for i in join_info_arrays(group, arrays)])
 
     def reset(self):
         for remote, (lo, hi) in zip(self.remotes, self._slices):
