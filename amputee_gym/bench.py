@@ -90,16 +90,18 @@ def _make_default_env():
 GROUP = 8  # envs per worker process in the grouped case
 
 
-def _sb3_vector(workers: int, seconds: float, envs_per_worker: int | None = None) -> dict[str, float]:
+def _sb3_vector(workers: int, seconds: float, envs_per_worker: int | None = None,
+                pin: bool = False) -> dict[str, float]:
     """Throughput of stable-baselines3's SubprocVecEnv, which train/ppo.py uses (it
     pickles each worker's info dict but does not merge them as gymnasium's does), or
-    with ``envs_per_worker`` of GroupedSubprocVecEnv."""
+    with ``envs_per_worker`` of GroupedSubprocVecEnv (``pin``: workers pinned to CPUs)."""
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
     if envs_per_worker:
         from .env.grouped_vec_env import GroupedSubprocVecEnv
 
-        venv = GroupedSubprocVecEnv([_make_default_env] * (workers * envs_per_worker), envs_per_worker)
+        venv = GroupedSubprocVecEnv([_make_default_env] * (workers * envs_per_worker), envs_per_worker,
+                                    pin_workers=pin)
         workers *= envs_per_worker  # environments stepped per call
     else:
         venv = SubprocVecEnv([_make_default_env] * workers)
@@ -157,10 +159,18 @@ def run_bench(seconds: float = 5.0, quick: bool = False, progress: Callable[[str
                 r = _sb3_vector(w, seconds)
                 r["name"] = f"AmputeeWalk-v0 hip, {w} SB3 SubprocVecEnv worker(s)"
                 results.append(r)
+            pin = hasattr(os, "sched_setaffinity") and len(os.sched_getaffinity(0)) >= 2
             for w in (1, 2):
-                say(f"measuring AmputeeWalk-v0 hip, {w} GroupedSubprocVecEnv worker(s) x {GROUP} envs")
+                name = f"AmputeeWalk-v0 hip, {w} GroupedSubprocVecEnv worker(s) x {GROUP} envs"
+                say(f"measuring {name}")
                 r = _sb3_vector(w, seconds, GROUP)
-                r["name"] = f"AmputeeWalk-v0 hip, {w} GroupedSubprocVecEnv worker(s) x {GROUP} envs"
+                r["name"] = name
+                results.append(r)
+            for w in (1, 2) if pin else ():
+                name = f"AmputeeWalk-v0 hip, {w} GroupedSubprocVecEnv worker(s) x {GROUP} envs, pinned"
+                say(f"measuring {name}")
+                r = _sb3_vector(w, seconds, GROUP, pin=True)
+                r["name"] = name
                 results.append(r)
     walker_ratio = None
     try:
@@ -186,7 +196,10 @@ def run_bench(seconds: float = 5.0, quick: bool = False, progress: Callable[[str
     if len(sb3) == 2:
         one, two = (sb3[f"AmputeeWalk-v0 hip, {w} SB3 SubprocVecEnv worker(s)"] for w in (1, 2))
         out["vector_speedup_2_workers_sb3"] = two["env_steps_per_s"] / one["env_steps_per_s"]
-    grp = [r for r in results if "Grouped" in r["name"]]
+    grp = [r for r in results if "Grouped" in r["name"] and "pinned" not in r["name"]]
     if len(grp) == 2:
         out["vector_speedup_2_workers_grouped"] = grp[1]["env_steps_per_s"] / grp[0]["env_steps_per_s"]
+    grp = [r for r in results if "Grouped" in r["name"] and "pinned" in r["name"]]
+    if len(grp) == 2:
+        out["vector_speedup_2_workers_grouped_pinned"] = grp[1]["env_steps_per_s"] / grp[0]["env_steps_per_s"]
     return out

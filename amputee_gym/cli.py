@@ -165,7 +165,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
                   f"rss {f(r['rss_mb'], '.0f')} MB")
         if data["walker2d_ratio"] is not None:
             print(f"walker2d_ratio = {data['walker2d_ratio']:.3f}")
-        for key in ("vector_speedup_2_workers", "vector_speedup_2_workers_sb3", "vector_speedup_2_workers_grouped"):
+        for key in ("vector_speedup_2_workers", "vector_speedup_2_workers_sb3", "vector_speedup_2_workers_grouped",
+                    "vector_speedup_2_workers_grouped_pinned"):
             if key in data:
                 print(f"{key} = {data[key]:.3f}")
     return 0

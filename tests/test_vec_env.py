@@ -1,5 +1,7 @@
 """GroupedSubprocVecEnv against stable-baselines3's own DummyVecEnv (same semantics)."""
 
+import os
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -78,3 +80,18 @@ def test_bad_arguments_name_the_fault():
         GroupedSubprocVecEnv([_make(0)], envs_per_worker=0)
     with pytest.raises(ValueError, match="env_fns is empty"):
         GroupedSubprocVecEnv([], envs_per_worker=2)
+
+
+@pytest.mark.skipif(not hasattr(os, "sched_setaffinity"), reason="CPU affinity is Linux-only")
+def test_pinned_workers_run_on_one_cpu_each_and_step():
+    cpus = sorted(os.sched_getaffinity(0))
+    venv = GroupedSubprocVecEnv([_make(i) for i in range(4)], envs_per_worker=2, pin_workers=True)
+    try:
+        venv.seed(0)
+        venv.reset()
+        obs, _, _, _ = venv.step(np.zeros((4, 1), dtype=np.float32))
+        assert obs.shape == (4, venv.observation_space.shape[0]) and np.all(np.isfinite(obs))
+        for w, proc in enumerate(venv.processes):
+            assert os.sched_getaffinity(proc.pid) == {cpus[w % len(cpus)]}
+    finally:
+        venv.close()

@@ -26,7 +26,7 @@ import numpy as np  # noqa: E402
 import yaml  # noqa: E402
 
 CONFIG_KEYS = {"name", "env", "max_episode_steps", "n_envs", "seed", "total_timesteps", "normalize", "ppo", "eval",
-               "checkpoint", "eval_env", "envs_per_worker"}
+               "checkpoint", "eval_env", "envs_per_worker", "pin_workers"}
 
 
 def load_config(path: str | Path) -> dict:
@@ -44,6 +44,9 @@ def load_config(path: str | Path) -> dict:
     cfg.setdefault("envs_per_worker", 1)
     if not (isinstance(cfg["envs_per_worker"], int) and cfg["envs_per_worker"] >= 1):
         raise SystemExit(f"{path}: envs_per_worker = {cfg['envs_per_worker']!r} must be an integer >= 1")
+    cfg.setdefault("pin_workers", False)
+    if not isinstance(cfg["pin_workers"], bool):
+        raise SystemExit(f"{path}: pin_workers = {cfg['pin_workers']!r} must be true or false")
     cfg.setdefault("seed", 0)
     cfg.setdefault("max_episode_steps", 1000)
     cfg.setdefault("total_timesteps", 100_000)
@@ -101,10 +104,11 @@ def build_vec_env(cfg: dict, out: Path | None, seed_offset: int = 0, n_envs: int
     if n == 1:
         return DummyVecEnv(fns)
     k = int(cfg.get("envs_per_worker", 1))
-    if k > 1:  # several envs per process: one message per worker and step (docs/performance.md)
+    pin = bool(cfg.get("pin_workers", False))
+    if k > 1 or pin:  # several envs per process: one message per worker and step (docs/performance.md)
         from amputee_gym.env.grouped_vec_env import GroupedSubprocVecEnv
 
-        return GroupedSubprocVecEnv(fns, envs_per_worker=k)
+        return GroupedSubprocVecEnv(fns, envs_per_worker=k, pin_workers=pin)
     return SubprocVecEnv(fns)
 
 

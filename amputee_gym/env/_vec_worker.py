@@ -5,6 +5,7 @@ still follows what the parent's main module imports, which the forkserver preloa
 
 from __future__ import annotations
 
+import os
 from typing import Any, Sequence
 
 import cloudpickle
@@ -33,6 +34,49 @@ def stack_obs(obs: Sequence[Any], space: spaces.Space) -> Any:
     if isinstance(space, spaces.Tuple):
         return tuple(np.stack([o[i] for o in obs]) for i in range(len(space.spaces)))
     return np.stack(obs)
+
+
+class Packed:
+    """A numpy array sent as raw bytes: pickling an array through its ``__reduce__``
+    costs 5-10 µs each way (measured: a group's reply of four arrays took 39 µs to
+    pickle), a bytes object a memory copy. :meth:`array` gives a writable copy."""
+
+    __slots__ = ("dtype", "shape", "data")
+
+    def __init__(self, a: np.ndarray):
+        a = np.ascontiguousarray(a)
+        self.dtype, self.shape, self.data = a.dtype.str, a.shape, a.tobytes()
+
+    def __getstate__(self):
+        return self.dtype, self.shape, self.data
+
+    def __setstate__(self, state):
+        self.dtype, self.shape, self.data = state
+
+    def array(self) -> np.ndarray:
+        return np.frombuffer(self.data, dtype=self.dtype).reshape(self.shape).copy()
+
+
+def pack(x: Any) -> Any:
+    """``x`` with its arrays (also in a dict or tuple of observations) as :class:`Packed`."""
+    if isinstance(x, np.ndarray):
+        return Packed(x)
+    if isinstance(x, dict):
+        return {k: pack(v) for k, v in x.items()}
+    if isinstance(x, tuple):
+        return tuple(pack(v) for v in x)
+    return x
+
+
+def unpack(x: Any) -> Any:
+    """The inverse of :func:`pack`."""
+    if isinstance(x, Packed):
+        return x.array()
+    if isinstance(x, dict):
+        return {k: unpack(v) for k, v in x.items()}
+    if isinstance(x, tuple):
+        return tuple(unpack(v) for v in x)
+    return x
 
 
 def split_info_arrays(infos: list[dict]) -> tuple[list[dict], dict[str, np.ndarray]]:
@@ -72,9 +116,12 @@ def _is_wrapped(env: gym.Env, cls: type) -> bool:
     return False
 
 
-def worker(remote, parent_remote, fns) -> None:
-    """Serve one group of environments; ``fns.var`` holds their constructors."""
+def worker(remote, parent_remote, fns, cpu: int | None = None) -> None:
+    """Serve one group of environments; ``fns.var`` holds their constructors. With
+    ``cpu`` the process is pinned to that CPU (Linux ``sched_setaffinity``)."""
     parent_remote.close()
+    if cpu is not None:
+        os.sched_setaffinity(0, {cpu})
     envs = [fn() for fn in fns.var]
     reset_infos: list[dict] = [{} for _ in envs]
     while True:
@@ -96,8 +143,9 @@ def worker(remote, parent_remote, fns) -> None:
                 obs_l.append(obs)
                 rews[k], dones[k] = reward, done
                 infos.append(info)
-            remote.send((stack_obs(obs_l, envs[0].observation_space), rews, dones, *split_info_arrays(infos),
-                         reset_infos))
+            infos, stacked = split_info_arrays(infos)
+            remote.send((pack(stack_obs(obs_l, envs[0].observation_space)), Packed(rews), Packed(dones), infos,
+                         pack(stacked), reset_infos))
         elif cmd == "reset":
             out = []
             for k, (env, (seed, options)) in enumerate(zip(envs, data)):

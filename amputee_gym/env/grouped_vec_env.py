@@ -15,6 +15,7 @@ Requires stable-baselines3 (the ``train`` extra).
 from __future__ import annotations
 
 import multiprocessing as mp
+import os
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -23,7 +24,7 @@ import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
-from ._vec_worker import PickledFns, join_info_arrays, stack_obs
+from ._vec_worker import PickledFns, join_info_arrays, stack_obs, unpack
 from ._vec_worker import worker as _worker
 
 
@@ -41,14 +42,22 @@ class GroupedSubprocVecEnv(VecEnv):
     worker processes, ``envs_per_worker`` in each (the last may hold fewer).
 
     With ``envs_per_worker=1`` it is SubprocVecEnv's layout. ``start_method`` as
-    SubprocVecEnv's (default forkserver where available, else spawn)."""
+    SubprocVecEnv's (default forkserver where available, else spawn).
+
+    ``pin_workers=True`` pins worker w to the w-th CPU this process may run on (Linux
+    only; round robin when there are more workers than CPUs). Measured on 2 cores with
+    2 workers: 5.4-5.5k → 5.7-5.9k env steps/s, the scheduler no longer moving workers
+    between cores at every step. Off by default: two jobs that each pin their workers
+    share the same first CPUs."""
 
     def __init__(self, env_fns: list[Callable[[], gym.Env]], envs_per_worker: int = 1,
-                 start_method: str | None = None):
+                 start_method: str | None = None, pin_workers: bool = False):
         if not env_fns:
             raise ValueError("env_fns is empty; give at least one environment constructor")
         if int(envs_per_worker) < 1:
             raise ValueError(f"envs_per_worker={envs_per_worker} must be >= 1")
+        if pin_workers and not hasattr(os, "sched_setaffinity"):
+            raise ValueError("pin_workers=True needs os.sched_setaffinity (Linux); use pin_workers=False here")
         k = int(envs_per_worker)
         self.waiting = False
         self.closed = False
@@ -65,8 +74,10 @@ class GroupedSubprocVecEnv(VecEnv):
             start += len(g)
         self.remotes, work_remotes = zip(*[ctx.Pipe() for _ in groups])
         self.processes = []
-        for work_remote, remote, group in zip(work_remotes, self.remotes, groups):
-            proc = ctx.Process(target=_worker, args=(work_remote, remote, PickledFns(group)), daemon=True)
+        cpus = sorted(os.sched_getaffinity(0)) if pin_workers else []
+        for w, (work_remote, remote, group) in enumerate(zip(work_remotes, self.remotes, groups)):
+            cpu = cpus[w % len(cpus)] if cpus else None
+            proc = ctx.Process(target=_worker, args=(work_remote, remote, PickledFns(group), cpu), daemon=True)
             proc.start()
             self.processes.append(proc)
             work_remote.close()
@@ -88,8 +99,9 @@ class GroupedSubprocVecEnv(VecEnv):
         self.waiting = False
         obs, rews, dones, infos, stacked, reset_infos = zip(*parts)
         self.reset_infos = [r for group in reset_infos for r in group]
-        return (_concat(obs, self.observation_space), np.concatenate(rews), np.concatenate(dones),
-                [i for group, arrays in zip(infos, stacked) for i in join_info_arrays(group, arrays)])
+        return (_concat([unpack(o) for o in obs], self.observation_space),
+                np.concatenate([r.array() for r in rews]), np.concatenate([d.array() for d in dones]),
+                [i for group, arrays in zip(infos, stacked) for i in join_info_arrays(group, unpack(arrays))])
 
     def reset(self):
         for remote, (lo, hi) in zip(self.remotes, self._slices):
