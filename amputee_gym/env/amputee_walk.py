@@ -394,13 +394,15 @@ class AmputeeWalkEnv(gym.Env):
     def step(self, action):
         sim, cs = self.sim, self.cs
         s0 = sim.state
+        # positions do not depend on the action's parameters: read before they change.
+        # Python floats: the info pickles to vector envs' parents
+        x0 = float(self._hip_xy()[0])
         p = s0.p.copy()
         self._apply_action(action, p)
         if not np.array_equal(p, s0.p):
             s0.p = p
             s0._g = None  # the forces changed with the parameters: drop the cached ones
             s0._aux = None
-        x0 = float(self._hip_xy()[0])  # Python floats: the info pickles to workers' parents
         e0 = s0.energy
         solver_error = None
         try:

@@ -29,7 +29,7 @@ import numpy as np
 from ..model.model import Model
 from . import codegen
 
-GENERATOR_VERSION = "7"
+GENERATOR_VERSION = "8"
 STEP_SOURCE = Path(__file__).with_name("hht_step.c")
 # read once at import, so that a process keeps building and keying the step its own
 # ctypes signatures were written for, even if the file is edited while it runs
@@ -119,6 +119,10 @@ class CompiledSystem:
         step.argtypes = [ctypes.c_void_p] * 7 + [ctypes.c_int] + [ctypes.c_void_p] * 10
         step.restype = ctypes.c_int
         self._step = step
+        sf = fns["_lib"].state_forces
+        sf.argtypes = [ctypes.c_void_p] * 9
+        sf.restype = None
+        self._state_forces = sf
         run = fns["_lib"].hht_run
         run.argtypes = [ctypes.c_int, ctypes.c_void_p, ctypes.c_int] + [ctypes.c_void_p] * 10 + [ctypes.c_int, ctypes.c_void_p, ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]
         run.restype = ctypes.c_int
@@ -161,7 +165,7 @@ class CompiledSystem:
         # g, M, aux, ledger, unilateral flags, foot flags, info): measured, taking the
         # addresses of fresh arrays cost ~3 µs each, 50 µs a call, 15 % of an env step
         nf = len(self.model.feet)
-        self._run_buf = [np.zeros(max(m, 1), dtype=np.int32), np.zeros(8), np.zeros(max(len(self.param_names), 1)),
+        self._run_buf = [np.zeros(max(m, 1), dtype=np.int32), np.zeros(9), np.zeros(max(len(self.param_names), 1)),
                          np.zeros(nn), np.zeros(nn), np.zeros(nn), np.zeros(max(m, 1)), np.zeros(nn),
                          np.zeros(nn * nn), np.zeros(2 * nq + 4 + 2 * nu), np.zeros(4), np.zeros(max(3 * nu, 1)),
                          np.zeros(max(4 * nf, 1)), np.zeros(4),
@@ -260,7 +264,9 @@ class CompiledSystem:
         (z, ż, z̈, λ, g, M (n × n), aux, ledger); ``feet armed`` the foot flags' armed
         column after the run (0/1 per foot); ``trial``, when an event check fired
         (reason 1), the uncommitted step that fired it as (z, ż, z̈, λ, g, M, aux,
-        iterations, residual), else None."""
+        iterations, residual), else None. ``settings`` as :meth:`hht_solve`'s, plus a
+        ninth entry: 1 to evaluate the start state's g, M and aux in C (``g``, ``Mn`` and
+        ``aux`` are then ignored; :attr:`run_start` holds what was evaluated)."""
         n, m = self.n, self.m
         B = self._run_buf
         na = len(rows)
@@ -271,9 +277,10 @@ class CompiledSystem:
         B[4][:n] = zd
         B[5][:n] = zdd
         B[6][:m] = lam
-        B[7][:n] = g
-        B[8][: n * n] = Mn.ravel()
-        B[9][:] = aux
+        if not settings[8]:
+            B[7][:n] = g
+            B[8][: n * n] = Mn.ravel()
+            B[9][:] = aux
         B[10][:] = ledger
         B[11][: len(uni)] = uni
         B[12][: len(feet)] = feet
@@ -283,6 +290,8 @@ class CompiledSystem:
         info = B[13]
         done, reason = int(info[0]), int(info[2])
         new = None
+        if settings[8] and not done:  # the start state's evaluation, for the event logic
+            self.run_start = (B[7][:n].copy(), B[8][: n * n].reshape(n, n).copy(), B[9].copy())
         if done:
             new = (B[3][:n].copy(), B[4][:n].copy(), B[5][:n].copy(), B[6][:m].copy(), B[7][:n].copy(),
                    B[8][: n * n].reshape(n, n).copy(), B[9].copy(), B[10].copy())
@@ -295,6 +304,21 @@ class CompiledSystem:
                      t[3 * n + m:4 * n + m].copy(), t[4 * n + m:k].reshape(n, n).copy(), t[k:k + na_].copy(),
                      int(t[k + na_]), float(t[k + na_ + 1]))
         return done, int(info[1]), reason, float(info[3]), new, B[12][3:len(feet):4].copy(), trial
+
+    def state_forces(self, z: np.ndarray, zd: np.ndarray, zdd: np.ndarray, lam: np.ndarray,
+                     p: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict]:
+        """(g = f + Bᵀλ [N, N·m], M, aux dict) at a state, from the compiled step's own
+        routine (``hht_step.c::state_forces``): the same bits as within ``hht_run``."""
+        n, m = self.n, self.m
+        B = self._run_buf
+        B[3][:n] = z
+        B[4][:n] = zd
+        B[5][:n] = zdd
+        B[6][:m] = lam
+        B[2][: len(p)] = p
+        P = self._run_ptr
+        self._state_forces(P[3], P[4], P[5], P[6], P[2], P[7], P[8], P[9], self._st_ptr[-1])
+        return B[7][:n].copy(), B[8][: n * n].reshape(n, n).copy(), self._aux_dict(B[9].copy())
 
     def aux(self, z: np.ndarray, zd: np.ndarray, p: np.ndarray) -> dict[str, np.ndarray | float]:
         """Absolute q [m, rad], q̇, V [J], dissipated power [W], actuator power [W],

@@ -218,6 +218,23 @@ static int hht_core(const double *z_n, const double *zd_n, const double *zdd_n, 
   return 1;
 }
 
+/* g = f + B^T lam [N, N m] and M at a state, and its aux: what a step starts from.
+ * B^T lam is summed in the same order as within hht_core, so that a state's forces
+ * are the same bits whichever path computed them (Simulator.step or hht_run).
+ * work: as hht_solve's (its dyn part is overwritten, the Newton part left zero). */
+void state_forces(const double *z, const double *zd, const double *zdd, const double *lam, const double *p,
+                  double *g, double *Mn, double *aux_out, double *work) {
+  double *out = work;
+  double Btl[NZ > 0 ? NZ : 1];
+  dyn(z, zd, zdd, lam, p, out);
+  const double *M = out, *f = out + NZ * NZ, *B = out + 4 * NZ * NZ + NZ + NM;
+  for (int i = 0; i < NZ; i++) Btl[i] = 0.0;
+  for (int e = 0; e < NNZ_BPAT; e++) Btl[BPAT_C[e]] += B[BPAT_R[e] * NZ + BPAT_C[e]] * lam[BPAT_R[e]];
+  for (int i = 0; i < NZ; i++) g[i] = f[i] + Btl[i];
+  for (int i = 0; i < NZ * NZ; i++) Mn[i] = M[i];
+  aux(z, zd, p, aux_out);
+}
+
 /* One step on its own (the Python simulator's path): no factors carried in. */
 int hht_solve(const double *z_n, const double *zd_n, const double *zdd_n, const double *g_n,
               const double *M_n, const double *p, const int *rows, int na, const double *settings,
@@ -243,7 +260,8 @@ int hht_solve(const double *z_n, const double *zd_n, const double *zdd_n, const 
  * uni: per unilateral k, [mode, sign, row] with mode 0 inactive, 1 active penalty,
  *      2 active multiplier (latched, no check), 3 active multiplier; sign = +1 when
  *      H < 0 is violated. feet: per foot, [mode, y_index, row_y, armed] with mode 0
- *      swing, 1 stance. arm_height in settings[6].
+ *      swing, 1 stance. arm_height in settings[6]; settings[8] != 0: evaluate the
+ *      start state's g, Mn and aux here instead of taking them from the caller.
  *      A swing foot that rises above arm_height is armed here (feet[4f+3] = 1, read
  *      back by the caller) without stopping the run.
  * work: as hht_solve's.
@@ -265,6 +283,9 @@ int hht_run(int n_steps, const int *rows, int na, const double *settings, const 
   double res = 0.0;
   const int iP = NAUX - 4 - 2 * nuni;  /* start of V, P_diss, P_act, P_hyd */
   const int iH = iP + 4;
+  /* the start state's g, M and aux, when the caller's were invalidated by new
+   * parameters (an action): evaluated here and left in g, Mn, aux_cur */
+  if (settings[8] != 0.0) state_forces(z, zd, zdd, lam, p, g, Mn, aux_cur, work);
   for (; done < n_steps; done++) {
     for (int i = 0; i < NZ; i++) a[i] = zdd[i];
     for (int k = 0; k < NM; k++) lam1[k] = 0.0;

@@ -117,9 +117,10 @@ def active_rows(cs: CompiledSystem, active: frozenset[str]) -> np.ndarray:
 
 
 def generalized_force(cs: CompiledSystem, s: State) -> tuple[np.ndarray, np.ndarray]:
-    """((f + Bᵀλ) [N, N·m], M) at a state."""
-    cs.evaluate(s.z, s.zd, s.zdd, s.lam, s.p)
-    return generalized_force_current(cs, s)
+    """((f + Bᵀλ) [N, N·m], M) at a state, from the compiled step's routine (the same
+    bits as the compiled steps compute for their end states)."""
+    g, M, _aux = cs.state_forces(s.z, s.zd, s.zdd, s.lam, s.p)
+    return g, M
 
 
 def generalized_force_current(cs: CompiledSystem, s: State) -> tuple[np.ndarray, np.ndarray]:

@@ -317,14 +317,15 @@ class Simulator:
             return self.state
         cs, st = self.cs, self.settings
         settings = (st.dt, st.alpha, st.tol_q, st.tol_h, st.tol_r, st.max_iter, self.model.arm_height,
-                    self._simplified)
+                    self._simplified, 0.0)
         left = int(n_steps)
         while left > 0:
             s = self.state
-            g = getattr(s, "_g", None) or generalized_force(cs, s)
+            g = getattr(s, "_g", None)
             aux = getattr(s, "_aux", None)
-            if aux is None or "raw" not in aux:
-                aux = cs.aux(s.z, s.zd, s.p)
+            evaluate_start = g is None or aux is None or "raw" not in aux
+            if evaluate_start:  # new parameters (an action): hht_run evaluates the start state
+                g, aux = (None, None), {"raw": None}
             e = s.energy
             ledger = (e.dissipated, e.actuator_work, e.hydraulic, e.positive_actuator_work)
             key = (s.active, frozenset(self._armed))
@@ -332,8 +333,12 @@ class Simulator:
             if flags is None:
                 flags = self._run_flags[key] = self._event_flags(s.active)
             done, iters, reason, res, new, armed, trial = cs.hht_run(
-                left, active_rows(cs, s.active), settings, s.p, s.z, s.zd, s.zdd, s.lam, g[0], g[1], aux["raw"],
-                ledger, flags[0], flags[1])
+                left, active_rows(cs, s.active), settings[:8] + (1.0 if evaluate_start else 0.0,), s.p, s.z, s.zd,
+                s.zdd, s.lam, g[0], g[1], aux["raw"], ledger, flags[0], flags[1])
+            if evaluate_start and not done:  # the event logic below starts from s
+                g0, M0, raw0 = cs.run_start
+                s._g = (g0, M0)  # type: ignore[attr-defined]
+                s._aux = cs._aux_dict(raw0)  # type: ignore[attr-defined]
             for f, on in zip(self._feet, armed):  # feet that hht_run armed on their way up
                 if on and f.name not in self._armed:
                     self._armed.add(f.name)
