@@ -148,3 +148,9 @@ def test_envs_per_worker_selects_the_grouped_vec_env(tmp_path):
         assert "envs_per_worker = 0" in str(exc)
     else:
         raise AssertionError("envs_per_worker = 0 was accepted")
+    try:
+        ppo.load_config(_config(tmp_path, pin_workers="yes"))
+    except SystemExit as exc:
+        assert "pin_workers = 'yes'" in str(exc)
+    else:
+        raise AssertionError("pin_workers = 'yes' was accepted")

@@ -1,13 +1,15 @@
 """A stable-baselines3 VecEnv that runs several environments in each worker process.
 
 SB3's ``SubprocVecEnv`` puts one environment in each process and exchanges two pipe
-messages per environment per step. AmputeeWalk-v0 steps in about 0.4 ms, and on this
-machine a message round trip with the process wake-ups costs about 0.3 ms
-(``docs/performance.md``): one async worker reached 53 % of a bare env's throughput,
-and a second worker added only 46 %. Here each worker steps its group of
-environments in a loop and answers with one message, so that cost is shared by the
-group. Semantics are SubprocVecEnv's: auto-reset with ``terminal_observation`` and
-``TimeLimit.truncated`` in the info, seeds and options passed on at reset.
+messages per environment per step. AmputeeWalk-v0 steps in about 0.38 ms, and on this
+machine a message round trip with the process wake-ups costs about as much
+(``docs/performance.md``): one SubprocVecEnv worker reaches 67 % of a bare env's
+throughput, and a second worker adds only 44 %. Here each worker steps its group of
+environments in a loop and answers with one message (observations, rewards, dones and
+the info arrays stacked, as raw bytes), so that cost is shared by the group; workers
+can be pinned to CPUs. Semantics are SubprocVecEnv's: auto-reset with
+``terminal_observation`` and ``TimeLimit.truncated`` in the info, seeds and options
+passed on at reset.
 
 Requires stable-baselines3 (the ``train`` extra).
 """

@@ -1,4 +1,6 @@
-# Hip torque and prosthesis damping together, on level ground.
+# Hip torque and prosthesis damping together, on level ground (hip_level's reward).
+# Eight envs in two pinned worker processes; the rollout is 8 x 256 = 2048 steps, as
+# hip_level's 2 x 1024.
 name: hip_damping
 env:
   model: amputee_walker
@@ -12,12 +14,14 @@ env:
   damping_bounds: [0.0, 3000.0]
   reset_noise_scale: 0.002
 max_episode_steps: 1000
-n_envs: 2
+n_envs: 8
+envs_per_worker: 4
+pin_workers: true
 seed: 0
 total_timesteps: 1000000
 normalize: {norm_obs: true, norm_reward: true, clip_obs: 10.0, gamma: 0.99}
 ppo:
-  n_steps: 1024
+  n_steps: 256
   batch_size: 128
   n_epochs: 10
   gamma: 0.99
@@ -26,5 +30,5 @@ ppo:
   clip_range: 0.2
   ent_coef: 0.0
   policy_kwargs: {net_arch: [64, 64], log_std_init: -1.5}
-eval: {freq_steps: 25000, episodes: 5}
+eval: {freq_steps: 50000, episodes: 5}
 checkpoint: {freq_steps: 50000}
