@@ -27,13 +27,15 @@ class PickledFns:
         self.var = cloudpickle.loads(state)
 
 
-def stack_obs(obs: Sequence[Any], space: spaces.Space) -> Any:
-    """Observations of several environments stacked along a new first axis."""
+def combine_obs(obs: Sequence[Any], space: spaces.Space, join=np.stack) -> Any:
+    """Observations of several environments (or stacked groups of them, with
+    ``join=np.concatenate``) combined along the first axis, per part of a Dict or Tuple
+    space."""
     if isinstance(space, spaces.Dict):
-        return {k: np.stack([o[k] for o in obs]) for k in space.spaces}
+        return {k: join([o[k] for o in obs]) for k in space.spaces}
     if isinstance(space, spaces.Tuple):
-        return tuple(np.stack([o[i] for o in obs]) for i in range(len(space.spaces)))
-    return np.stack(obs)
+        return tuple(join([o[i] for o in obs]) for i in range(len(space.spaces)))
+    return join(obs)
 
 
 class Packed:
@@ -144,7 +146,7 @@ def worker(remote, parent_remote, fns, cpu: int | None = None) -> None:
                 rews[k], dones[k] = reward, done
                 infos.append(info)
             infos, stacked = split_info_arrays(infos)
-            remote.send((pack(stack_obs(obs_l, envs[0].observation_space)), Packed(rews), Packed(dones), infos,
+            remote.send((pack(combine_obs(obs_l, envs[0].observation_space)), Packed(rews), Packed(dones), infos,
                          pack(stacked), reset_infos))
         elif cmd == "reset":
             out = []

@@ -23,20 +23,10 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from gymnasium import spaces
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
-from ._vec_worker import PickledFns, join_info_arrays, stack_obs, unpack
+from ._vec_worker import PickledFns, combine_obs, join_info_arrays, unpack
 from ._vec_worker import worker as _worker
-
-
-def _concat(parts: Sequence[Any], space: spaces.Space) -> Any:
-    """Stacked observations of the workers' groups joined along the first axis."""
-    if isinstance(space, spaces.Dict):
-        return {k: np.concatenate([o[k] for o in parts]) for k in space.spaces}
-    if isinstance(space, spaces.Tuple):
-        return tuple(np.concatenate([o[i] for o in parts]) for i in range(len(space.spaces)))
-    return np.concatenate(parts)
 
 
 class GroupedSubprocVecEnv(VecEnv):
@@ -101,7 +91,7 @@ class GroupedSubprocVecEnv(VecEnv):
         self.waiting = False
         obs, rews, dones, infos, stacked, reset_infos = zip(*parts)
         self.reset_infos = [r for group in reset_infos for r in group]
-        return (_concat([unpack(o) for o in obs], self.observation_space),
+        return (combine_obs([unpack(o) for o in obs], self.observation_space, np.concatenate),
                 np.concatenate([r.array() for r in rews]), np.concatenate([d.array() for d in dones]),
                 [i for group, arrays in zip(infos, stacked) for i in join_info_arrays(group, unpack(arrays))])
 
@@ -112,7 +102,7 @@ class GroupedSubprocVecEnv(VecEnv):
         obs, self.reset_infos = zip(*results)
         self._reset_seeds()
         self._reset_options()
-        return stack_obs(obs, self.observation_space)
+        return combine_obs(obs, self.observation_space)
 
     def close(self) -> None:
         if self.closed:

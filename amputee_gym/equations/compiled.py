@@ -266,7 +266,8 @@ class CompiledSystem:
         (reason 1), the uncommitted step that fired it as (z, ż, z̈, λ, g, M, aux,
         iterations, residual), else None. ``settings`` as :meth:`hht_solve`'s, plus a
         ninth entry: 1 to evaluate the start state's g, M and aux in C (``g``, ``Mn`` and
-        ``aux`` are then ignored; :attr:`run_start` holds what was evaluated)."""
+        ``aux`` are then ignored and may be None; :attr:`run_start` holds what was
+        evaluated when no step was done)."""
         n, m = self.n, self.m
         B = self._run_buf
         na = len(rows)

@@ -5,8 +5,9 @@ a step changes; it can be copied, saved and restored.
 
 Events within a step (all located in time, then the step is redone up to them):
 
-- penalty unilateral constraint activation, (4.16) ``Δt_mod = Δt·H(t)/(H(t) − H(t+Δt))``
-  as the first estimate, refined by regula falsi (Illinois variant) to ``event_tol``;
+- penalty unilateral constraint activation, located to ``event_tol``: the source's
+  (4.16) ``Δt_mod = Δt·H(t)/(H(t) − H(t+Δt))`` is the linear estimate; each estimate
+  here is the root of the cubic Hermite interpolant of H and Ḣ on the bracket;
 - penalty deactivation (4.17): when ``H(t+Δt)·H(t) < 0`` in an active step, the step is
   re-solved with p = 0, and kept inactive unless H is still violated;
 - multiplier unilateral constraints (the source's scheme 4.1): activation at the
@@ -317,15 +318,15 @@ class Simulator:
             return self.state
         cs, st = self.cs, self.settings
         settings = (st.dt, st.alpha, st.tol_q, st.tol_h, st.tol_r, st.max_iter, self.model.arm_height,
-                    self._simplified, 0.0)
+                    self._simplified)
         left = int(n_steps)
         while left > 0:
             s = self.state
             g = getattr(s, "_g", None)
             aux = getattr(s, "_aux", None)
+            # after new parameters (an action) hht_run evaluates the start state itself
             evaluate_start = g is None or aux is None or "raw" not in aux
-            if evaluate_start:  # new parameters (an action): hht_run evaluates the start state
-                g, aux = (None, None), {"raw": None}
+            gv, Mn, raw = (None, None, None) if evaluate_start else (g[0], g[1], aux["raw"])
             e = s.energy
             ledger = (e.dissipated, e.actuator_work, e.hydraulic, e.positive_actuator_work)
             key = (s.active, frozenset(self._armed))
@@ -333,8 +334,8 @@ class Simulator:
             if flags is None:
                 flags = self._run_flags[key] = self._event_flags(s.active)
             done, iters, reason, res, new, armed, trial = cs.hht_run(
-                left, active_rows(cs, s.active), settings[:8] + (1.0 if evaluate_start else 0.0,), s.p, s.z, s.zd,
-                s.zdd, s.lam, g[0], g[1], aux["raw"], ledger, flags[0], flags[1])
+                left, active_rows(cs, s.active), settings + (1.0 if evaluate_start else 0.0,), s.p, s.z, s.zd,
+                s.zdd, s.lam, gv, Mn, raw, ledger, flags[0], flags[1])
             if evaluate_start and not done:  # the event logic below starts from s
                 g0, M0, raw0 = cs.run_start
                 s._g = (g0, M0)  # type: ignore[attr-defined]
@@ -410,7 +411,6 @@ class Simulator:
         return best
 
     def _handle_events(self, s: State, s1: State, h: float) -> State:
-        cs = self.cs
         a0, a1 = s._aux, s1._aux  # type: ignore[attr-defined]
         cands: list[tuple[float, str, int]] = []  # (fraction, kind, index)
         for k, u in enumerate(self._uni):
