@@ -169,7 +169,7 @@ class CompiledSystem:
                          np.zeros(nn), np.zeros(nn), np.zeros(nn), np.zeros(max(m, 1)), np.zeros(nn),
                          np.zeros(nn * nn), np.zeros(2 * nq + 4 + 2 * nu), np.zeros(4), np.zeros(max(3 * nu, 1)),
                          np.zeros(max(4 * nf, 1)), np.zeros(4),
-                         np.zeros(5 * nn + max(m, 1) + nn * nn + 2 * nq + 4 + 2 * nu + 2)]
+                         np.zeros(4 * nn + max(m, 1) + nn * nn + 2 * nq + 4 + 2 * nu + 2)]  # the trial
         self._run_ptr = [b.ctypes.data for b in self._run_buf]
 
     # ---- parameters --------------------------------------------------------------------
@@ -260,14 +260,14 @@ class CompiledSystem:
         the inputs are not modified.
 
         Returns (steps done, Newton iterations, stop reason, residual, new state, feet
-        armed, trial): the new state is None when no step was done, else fresh arrays
-        (z, ż, z̈, λ, g, M (n × n), aux, ledger); ``feet armed`` the foot flags' armed
+        armed, trial, start): the new state is None when no step was done, else fresh
+        arrays (z, ż, z̈, λ, g, M (n × n), aux, ledger); ``feet armed`` the foot flags' armed
         column after the run (0/1 per foot); ``trial``, when an event check fired
         (reason 1), the uncommitted step that fired it as (z, ż, z̈, λ, g, M, aux,
         iterations, residual), else None. ``settings`` as :meth:`hht_solve`'s, plus a
         ninth entry: 1 to evaluate the start state's g, M and aux in C (``g``, ``Mn`` and
-        ``aux`` are then ignored and may be None; :attr:`run_start` holds what was
-        evaluated when no step was done)."""
+        ``aux`` are then ignored and may be None; ``start`` is then what was evaluated,
+        (g, M, aux), when no step was done, for the caller's event logic; else None)."""
         n, m = self.n, self.m
         B = self._run_buf
         na = len(rows)
@@ -290,9 +290,9 @@ class CompiledSystem:
                   len(uni) // 3, P[11], len(feet) // 4, P[12], P[13], self._st_ptr[-1], P[14])
         info = B[13]
         done, reason = int(info[0]), int(info[2])
-        new = None
+        new = start = None
         if settings[8] and not done:  # the start state's evaluation, for the event logic
-            self.run_start = (B[7][:n].copy(), B[8][: n * n].reshape(n, n).copy(), B[9].copy())
+            start = (B[7][:n].copy(), B[8][: n * n].reshape(n, n).copy(), B[9].copy())
         if done:
             new = (B[3][:n].copy(), B[4][:n].copy(), B[5][:n].copy(), B[6][:m].copy(), B[7][:n].copy(),
                    B[8][: n * n].reshape(n, n).copy(), B[9].copy(), B[10].copy())
@@ -304,7 +304,7 @@ class CompiledSystem:
             trial = (t[:n].copy(), t[n:2 * n].copy(), t[2 * n:3 * n].copy(), t[3 * n:3 * n + m].copy(),
                      t[3 * n + m:4 * n + m].copy(), t[4 * n + m:k].reshape(n, n).copy(), t[k:k + na_].copy(),
                      int(t[k + na_]), float(t[k + na_ + 1]))
-        return done, int(info[1]), reason, float(info[3]), new, B[12][3:len(feet):4].copy(), trial
+        return done, int(info[1]), reason, float(info[3]), new, B[12][3:len(feet):4].copy(), trial, start
 
     def state_forces(self, z: np.ndarray, zd: np.ndarray, zdd: np.ndarray, lam: np.ndarray,
                      p: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict]:

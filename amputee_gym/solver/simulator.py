@@ -333,11 +333,11 @@ class Simulator:
             flags = self._run_flags.get(key)
             if flags is None:
                 flags = self._run_flags[key] = self._event_flags(s.active)
-            done, iters, reason, res, new, armed, trial = cs.hht_run(
+            done, iters, reason, res, new, armed, trial, start = cs.hht_run(
                 left, active_rows(cs, s.active), settings + (1.0 if evaluate_start else 0.0,), s.p, s.z, s.zd,
                 s.zdd, s.lam, gv, Mn, raw, ledger, flags[0], flags[1])
-            if evaluate_start and not done:  # the event logic below starts from s
-                g0, M0, raw0 = cs.run_start
+            if start is not None:  # no step done: the event logic below starts from s
+                g0, M0, raw0 = start
                 s._g = (g0, M0)  # type: ignore[attr-defined]
                 s._aux = cs._aux_dict(raw0)  # type: ignore[attr-defined]
             for f, on in zip(self._feet, armed):  # feet that hht_run armed on their way up
