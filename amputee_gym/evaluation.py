@@ -5,6 +5,12 @@ limit), whether it fell, speed [m/s], mechanical cost of transport (positive act
 work / (m g d); Collins et al. 2005 report 0.055 for the Cornell biped), the
 hydraulic energy the prosthesis took [J], and step-length / step-time asymmetry
 (Robinson's symmetry index, %, sound against prosthetic stance).
+
+``action_noise`` probes robustness: Gaussian noise of that standard deviation, in the
+action's normalised units ([-1, 1]: 0.1 is 6 N·m of hip torque at the default 60 N·m
+limit, 150 N·s/m of damping in [0, 3000]), is added to every action and the sum is
+clipped to [-1, 1]. Each episode's noise is drawn from a generator seeded by the
+episode's seed, so a table is reproducible.
 """
 
 from __future__ import annotations
@@ -60,8 +66,35 @@ def pd_hip_policy(target: float = 0.45, kp: float = 120.0, kd: float = 12.0) -> 
     return policy
 
 
-def run_episode(env: AmputeeWalkEnv, policy: Policy, seed: int, max_steps: int = 1000) -> dict[str, Any]:
-    """One episode of at most ``max_steps`` control steps from ``seed``."""
+def noisy_policy(policy: Policy, sigma: float, rng: np.random.Generator) -> Policy:
+    """``policy`` with N(0, ``sigma``²) added to each action entry, clipped to [-1, 1]."""
+    sigma = _check_noise(sigma)
+
+    def noisy(obs: np.ndarray, env: AmputeeWalkEnv) -> np.ndarray:
+        a = np.asarray(policy(obs, env), dtype=np.float64)
+        return np.clip(a + sigma * rng.standard_normal(a.shape), -1.0, 1.0).astype(np.float32)
+
+    noisy.__name__ = f"{getattr(policy, '__name__', 'policy')} + noise {sigma:g}"
+    return noisy
+
+
+def _check_noise(sigma: float) -> float:
+    try:
+        value = float(sigma)
+    except (TypeError, ValueError):
+        value = float("nan")
+    if not (math.isfinite(value) and value >= 0):
+        raise ValueError(f"action_noise={sigma!r}: give a finite standard deviation >= 0, in the action's "
+                         "normalised units ([-1, 1])")
+    return value
+
+
+def run_episode(env: AmputeeWalkEnv, policy: Policy, seed: int, max_steps: int = 1000,
+                action_noise: float = 0.0) -> dict[str, Any]:
+    """One episode of at most ``max_steps`` control steps from ``seed``, with
+    ``action_noise`` (see the module docstring) added to the policy's actions."""
+    if _check_noise(action_noise) > 0:
+        policy = noisy_policy(policy, action_noise, np.random.default_rng([seed, 0xA5]))
     obs, _ = env.reset(seed=seed)
     steps, fell, info = 0, False, {}
     strikes: list[tuple[float, str]] = []
@@ -93,12 +126,13 @@ def run_episode(env: AmputeeWalkEnv, policy: Policy, seed: int, max_steps: int =
     }
 
 
-def evaluate(env: AmputeeWalkEnv, policy: Policy, seeds: list[int], max_steps: int = 1000) -> dict[str, Any]:
+def evaluate(env: AmputeeWalkEnv, policy: Policy, seeds: list[int], max_steps: int = 1000,
+             action_noise: float = 0.0) -> dict[str, Any]:
     """Episodes on ``seeds`` and their summary."""
-    eps = [run_episode(env, policy, s, max_steps) for s in seeds]
+    eps = [run_episode(env, policy, s, max_steps, action_noise) for s in seeds]
     finite = lambda k: [e[k] for e in eps if e[k] is not None and math.isfinite(e[k])]  # noqa: E731
     summ = {
-        "episodes": len(eps), "fall_rate": float(np.mean([e["fell"] for e in eps])),
+        "episodes": len(eps), "action_noise": float(action_noise), "fall_rate": float(np.mean([e["fell"] for e in eps])),
         "steps_mean": float(np.mean([e["steps"] for e in eps])),
         "distance_m_mean": float(np.mean([e["distance_m"] for e in eps])),
         "speed_m_s_mean": float(np.mean([e["speed_m_s"] for e in eps])),

@@ -1,11 +1,14 @@
 """Evaluate a trained run or a baseline on fixed seeds, with one table for all.
 
     python train/evaluate.py RUN_DIR_OR_BASELINE [--episodes N] [--rerun FILE] [--config CFG]
+                             [--action-noise SIGMA]
 
 Baselines: ``passive`` (zero torque, nominal damping), ``best_fixed_damping`` (the
 best constant damping of a grid, chosen on the same seeds), ``pd_hip`` (a scripted PD
 hip swing). A baseline runs in the env of ``--config`` (default: hip_level's env with
 the action mode it needs). Seeds are 1000, 1001, … for every controller.
+``--action-noise SIGMA`` adds N(0, SIGMA²) to every action (normalised units), a
+robustness probe: how much disturbance a gait takes before it falls.
 """
 
 from __future__ import annotations
@@ -79,26 +82,28 @@ def sb3_policy(run_dir: Path, model_path: Path | None = None):
     return policy
 
 
-def evaluate_run(run_dir: Path, episodes: int = 20, rerun: str | None = None, model_path: Path | None = None) -> dict:
+def evaluate_run(run_dir: Path, episodes: int = 20, rerun: str | None = None, model_path: Path | None = None,
+                 action_noise: float = 0.0) -> dict:
     run_dir = Path(run_dir)
     env_kwargs = _env_kwargs(run_dir / "config.yaml")
     policy = sb3_policy(run_dir, model_path)
     env = AmputeeWalkEnv(**env_kwargs)
-    res = evaluate(env, policy, list(range(SEED0, SEED0 + episodes)))
+    res = evaluate(env, policy, list(range(SEED0, SEED0 + episodes)), action_noise=action_noise)
     if rerun:
         _record(env_kwargs, policy, SEED0, rerun)
     return res
 
 
-def best_fixed_damping(env_kwargs: dict, seeds: list[int], grid: int = 4):
-    """The constant damping of a grid that walks longest (then cheapest) on ``seeds``."""
+def best_fixed_damping(env_kwargs: dict, seeds: list[int], grid: int = 4, action_noise: float = 0.0):
+    """The constant damping of a grid that walks longest (then cheapest) on ``seeds``,
+    under the same ``action_noise`` as the evaluation."""
     env = AmputeeWalkEnv(**env_kwargs)
     lo, hi = env.damping_bounds
     values = np.geomspace(max(lo, 10.0), hi, grid)
     best = None
     for cf in values:
         for ce in values:
-            r = evaluate(env, fixed_damping_policy(cf, ce), seeds)
+            r = evaluate(env, fixed_damping_policy(cf, ce), seeds, action_noise=action_noise)
             key = (r["summary"]["steps_mean"], -r["summary"]["hydraulic_J_mean"])
             if best is None or key > best[0]:
                 best = (key, cf, ce, r)
@@ -109,15 +114,21 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("target", help=f"a run directory, or one of {BASELINES}")
     ap.add_argument("--episodes", type=int, default=20)
-    ap.add_argument("--rerun", default=None, help="write a Rerun recording of the first episode")
+    ap.add_argument("--rerun", default=None, help="write a Rerun recording of the first episode (without "
+                    "--action-noise)")
     ap.add_argument("--config", default=None, help="training config whose env a baseline runs in")
     ap.add_argument("--json", default=None, help="write the results as JSON")
     ap.add_argument("--model", choices=("best", "last"), default="best",
                     help="a run's best model by its evaluations during training (best/best_model.zip, the one "
                          "final_eval.json reports) or its last (model.zip); default best")
+    ap.add_argument("--action-noise", type=float, default=0.0, metavar="SIGMA",
+                    help="standard deviation of Gaussian noise added to every action, in the action's normalised "
+                         "units [-1, 1] (0.1 = 6 N m of hip torque at a 60 N m limit); default 0")
     args = ap.parse_args(argv)
     if args.episodes < 1:
         raise SystemExit(f"--episodes {args.episodes}: give at least one episode")
+    if not (np.isfinite(args.action_noise) and args.action_noise >= 0):
+        raise SystemExit(f"--action-noise {args.action_noise}: give a finite standard deviation >= 0")
     seeds = list(range(SEED0, SEED0 + args.episodes))
     if args.target in BASELINES:
         if args.target == "passive":
@@ -129,10 +140,10 @@ def main(argv: list[str] | None = None) -> int:
             name = policy.__name__
         else:
             kw = _env_kwargs(args.config, "damping")
-            cf, ce, _ = best_fixed_damping(kw, seeds)
+            cf, ce, _ = best_fixed_damping(kw, seeds, action_noise=args.action_noise)
             policy = fixed_damping_policy(cf, ce)
             name = policy.__name__
-        res = evaluate(AmputeeWalkEnv(**kw), policy, seeds)
+        res = evaluate(AmputeeWalkEnv(**kw), policy, seeds, action_noise=args.action_noise)
         if args.rerun:
             _record(kw, policy, seeds[0], args.rerun)
     else:
@@ -141,8 +152,10 @@ def main(argv: list[str] | None = None) -> int:
             raise SystemExit(f"{run}: not a run directory (no model.zip) and not a baseline {BASELINES}")
         best = run / "best" / "best_model.zip"
         model_path = best if args.model == "best" and best.exists() else run / "model.zip"
-        res = evaluate_run(run, args.episodes, args.rerun, model_path=model_path)
+        res = evaluate_run(run, args.episodes, args.rerun, model_path=model_path, action_noise=args.action_noise)
         name = run.name if model_path.name == "model.zip" else f"{run.name} (best)"
+    if args.action_noise > 0:
+        name = f"{name}, noise {args.action_noise:g}"
     print(format_table({name: res}))
     if args.json:
         Path(args.json).write_text(json.dumps(res, indent=2))

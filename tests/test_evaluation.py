@@ -1,0 +1,73 @@
+"""The evaluation's robustness probe: Gaussian action noise."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.stats import norm
+
+from amputee_gym.env import AmputeeWalkEnv
+from amputee_gym.evaluation import evaluate, noisy_policy, passive_policy, run_episode
+
+
+def _clipped_normal_variance(sigma: float, c: float = 1.0) -> float:
+    """Var of clip(X, -c, c) for X ~ N(0, sigma^2): the truncated second moment inside
+    the bounds plus c^2 times the probability outside (the mean is 0 by symmetry)."""
+    a = c / sigma
+    inside = sigma ** 2 * ((2 * norm.cdf(a) - 1) - 2 * a * norm.pdf(a))
+    return inside + c ** 2 * 2 * norm.sf(a)
+
+
+@pytest.mark.parametrize("sigma", [0.2, 0.8])
+def test_noise_has_the_variance_of_a_clipped_normal(sigma):
+    rng = np.random.default_rng(7)
+    zero = lambda obs, env: np.zeros(3, dtype=np.float32)  # noqa: E731
+    pol = noisy_policy(zero, sigma, rng)
+    a = np.array([pol(None, None) for _ in range(6000)], dtype=np.float64)
+    assert a.shape == (6000, 3) and a.min() >= -1.0 and a.max() <= 1.0
+    var = float(a.var())
+    expected = _clipped_normal_variance(sigma)
+    # 18000 samples: the variance estimate's relative standard error is about 1 %
+    assert var == pytest.approx(expected, rel=0.05)
+    assert abs(float(a.mean())) < 4 * math.sqrt(expected / a.size)
+
+
+def test_noise_is_added_around_the_policy_action():
+    rng = np.random.default_rng(1)
+    pol = noisy_policy(lambda obs, env: np.array([0.5, -0.25], dtype=np.float32), 0.05, rng)
+    a = np.array([pol(None, None) for _ in range(4000)])
+    np.testing.assert_allclose(a.mean(axis=0), [0.5, -0.25], atol=0.005)
+    np.testing.assert_allclose(a.std(axis=0), [0.05, 0.05], rtol=0.06)
+
+
+@pytest.mark.parametrize("bad", [-0.1, float("nan"), float("inf"), "a lot", None])
+def test_bad_noise_is_refused_by_name(bad):
+    with pytest.raises(ValueError, match="action_noise"):
+        noisy_policy(passive_policy, bad, np.random.default_rng(0))
+
+
+def test_noisy_episodes_are_reproducible_per_seed_and_differ_between_seeds():
+    env = AmputeeWalkEnv(action_mode="hip", slope_deg=2.25)
+    a = run_episode(env, passive_policy, seed=5, max_steps=60, action_noise=0.3)
+    b = run_episode(env, passive_policy, seed=5, max_steps=60, action_noise=0.3)
+    c = run_episode(env, passive_policy, seed=6, max_steps=60, action_noise=0.3)
+    quiet = run_episode(env, passive_policy, seed=5, max_steps=60)
+    assert a.keys() == b.keys()
+    for k in a:  # NaN where an episode had too few heel strikes for a metric
+        assert a[k] == b[k] or (a[k] != a[k] and b[k] != b[k]), k
+    assert a["distance_m"] != c["distance_m"]
+    # the noise does positive hip work; the passive walker does none
+    assert quiet["cot_mech"] == 0.0 and a["cot_mech"] > 0.0
+    summary = evaluate(env, passive_policy, [5], max_steps=60, action_noise=0.3)["summary"]
+    assert summary["action_noise"] == 0.3 and summary["distance_m_mean"] == a["distance_m"]
+
+
+def test_evaluate_cli_refuses_negative_noise():
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parents[1] / "train" / "evaluate.py"
+    r = subprocess.run([sys.executable, str(script), "passive", "--episodes", "1", "--action-noise", "-0.5"],
+                       capture_output=True, text=True)
+    assert r.returncode != 0 and "--action-noise -0.5" in r.stderr
