@@ -154,3 +154,31 @@ def test_envs_per_worker_selects_the_grouped_vec_env(tmp_path):
         assert "pin_workers = 'yes'" in str(exc)
     else:
         raise AssertionError("pin_workers = 'yes' was accepted")
+    try:
+        ppo.load_config(_config(tmp_path, decision="sometimes"))
+    except SystemExit as exc:
+        assert "decision = 'sometimes'" in str(exc)
+    else:
+        raise AssertionError("decision = 'sometimes' was accepted")
+
+
+def test_heel_strike_decisions_train_and_evaluate(tmp_path):
+    """decision: heel_strike end to end: the wrapper in training, the held policy in the
+    final evaluation; the monitor counts decisions, the evaluation control steps."""
+    out = tmp_path / "steps"
+    cfg = _config(tmp_path, decision="heel_strike", total_timesteps=128,
+                  env={"model": "amputee_walker", "action_mode": "damping", "slope_deg": 2.25},
+                  ppo={"n_steps": 32, "batch_size": 32, "n_epochs": 1, "policy_kwargs": {"net_arch": [16]}},
+                  eval={"freq_steps": 64, "episodes": 1}, checkpoint={"freq_steps": 64})
+    r = _train(cfg, out)
+    assert r.returncode == 0, r.stderr[-3000:]
+    res = json.loads((out / "final_eval.json").read_text())
+    ep = res["episodes"][0]
+    # the evaluation runs at the control rate: 1000 control steps (train/evaluate.py's 20 s) or a fall
+    assert ep["steps"] == 1000 or ep["fell"]
+    lengths = []
+    for f in (out / "monitor").glob("*.monitor.csv"):
+        lengths += [int(line.split(",")[1]) for line in f.read_text().splitlines()[2:]]
+    # a decision lasts a walking step (~0.4-0.8 s, 20-40 control steps): an episode of at most
+    # 100 control steps holds few decisions
+    assert lengths and max(lengths) <= 10

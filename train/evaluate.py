@@ -87,6 +87,10 @@ def evaluate_run(run_dir: Path, episodes: int = 20, rerun: str | None = None, mo
     run_dir = Path(run_dir)
     env_kwargs = _env_kwargs(run_dir / "config.yaml")
     policy = sb3_policy(run_dir, model_path)
+    if yaml.safe_load((run_dir / "config.yaml").read_text()).get("decision") == "heel_strike":
+        from amputee_gym.env.step_decisions import hold_until_heel_strike
+
+        policy = hold_until_heel_strike(policy)  # as HeelStrikeDecisions held it in training
     env = AmputeeWalkEnv(**env_kwargs)
     res = evaluate(env, policy, list(range(SEED0, SEED0 + episodes)), action_noise=action_noise)
     if rerun:

@@ -7,6 +7,8 @@ monitor logs (``monitor/``), the evaluation history (``eval/evaluations.npz``),
 checkpoints (``checkpoints/``), ``learning_curve.png``, ``final_eval.json`` and
 ``best_rollout.rrd`` (a Rerun recording of the best policy's rollout).
 ``--resume DIR`` continues from the last checkpoint in DIR and keeps the timestep count.
+A config's ``decision: heel_strike`` trains one decision per walking step
+(``amputee_gym/env/step_decisions.py``); its timesteps then count decisions.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ import numpy as np  # noqa: E402
 import yaml  # noqa: E402
 
 CONFIG_KEYS = {"name", "env", "max_episode_steps", "n_envs", "seed", "total_timesteps", "normalize", "ppo", "eval",
-               "checkpoint", "eval_env", "envs_per_worker", "pin_workers"}
+               "checkpoint", "eval_env", "envs_per_worker", "pin_workers", "decision"}
 
 
 def load_config(path: str | Path) -> dict:
@@ -47,6 +49,12 @@ def load_config(path: str | Path) -> dict:
     cfg.setdefault("pin_workers", False)
     if not isinstance(cfg["pin_workers"], bool):
         raise SystemExit(f"{path}: pin_workers = {cfg['pin_workers']!r} must be true or false")
+    cfg.setdefault("decision", "control")
+    from amputee_gym.env.step_decisions import DECISIONS
+
+    if cfg["decision"] not in DECISIONS:
+        raise SystemExit(f"{path}: decision = {cfg['decision']!r}; valid: {', '.join(DECISIONS)} (one action per "
+                         "control step, or one held from heel strike to heel strike)")
     cfg.setdefault("seed", 0)
     cfg.setdefault("max_episode_steps", 1000)
     cfg.setdefault("total_timesteps", 100_000)
@@ -68,7 +76,8 @@ def eval_env_kwargs(cfg: dict) -> dict:
     return {**cfg["env"], **cfg.get("eval_env", {})}
 
 
-def make_env_fn(env_kwargs: dict, max_episode_steps: int, rank: int, seed: int, monitor_dir: Path | None):
+def make_env_fn(env_kwargs: dict, max_episode_steps: int, rank: int, seed: int, monitor_dir: Path | None,
+                decision: str = "control"):
     def _init():
         import signal
 
@@ -82,6 +91,10 @@ def make_env_fn(env_kwargs: dict, max_episode_steps: int, rank: int, seed: int, 
         from amputee_gym.env import AmputeeWalkEnv
 
         env = gym.wrappers.TimeLimit(AmputeeWalkEnv(**env_kwargs), max_episode_steps=max_episode_steps)
+        if decision == "heel_strike":  # outside the time limit, which still counts control steps
+            from amputee_gym.env.step_decisions import HeelStrikeDecisions
+
+            env = HeelStrikeDecisions(env)
         env = Monitor(env, str(monitor_dir / f"env_{rank}") if monitor_dir is not None else None,
                       info_keywords=("distance_m",))
         env.reset(seed=seed + rank)
@@ -100,7 +113,7 @@ def build_vec_env(cfg: dict, out: Path | None, seed_offset: int = 0, n_envs: int
         mon = out / "monitor"
         mon.mkdir(parents=True, exist_ok=True)
     fns = [make_env_fn(cfg["env"] if env_kwargs is None else env_kwargs, cfg["max_episode_steps"], i,
-                       int(cfg["seed"]) + seed_offset, mon) for i in range(n)]
+                       int(cfg["seed"]) + seed_offset, mon, cfg.get("decision", "control")) for i in range(n)]
     if n == 1:
         return DummyVecEnv(fns)
     k = int(cfg.get("envs_per_worker", 1))
@@ -166,7 +179,7 @@ def make_callbacks(out: Path, venv, cfg: dict, eval_env, n_envs: int):
     return ck, CallbackList([ck, ev])
 
 
-def learning_curve(run_dir: Path, png: Path) -> None:
+def learning_curve(run_dir: Path, png: Path, decision: str = "control") -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -179,14 +192,14 @@ def learning_curve(run_dir: Path, png: Path) -> None:
             continue
         t = np.cumsum(data["l"]) * 1  # per-env control steps
         a1.plot(t, data["r"], lw=0.5, alpha=0.7, label=f.stem)
-    a1.set_xlabel("control steps (per env)")
+    a1.set_xlabel("decisions (walking steps, per env)" if decision == "heel_strike" else "control steps (per env)")
     a1.set_ylabel("episode return")
     a1.set_title("training episodes")
     ev = run_dir / "eval" / "evaluations.npz"
     if ev.exists():
         d = np.load(ev)
         a2.errorbar(d["timesteps"], d["results"].mean(1), yerr=d["results"].std(1), fmt="o-", ms=3)
-        a2.set_xlabel("timesteps")
+        a2.set_xlabel("timesteps (decisions)" if decision == "heel_strike" else "timesteps")
         a2.set_ylabel("evaluation return")
         a2.set_title("evaluation (deterministic)")
     fig.tight_layout()
@@ -269,7 +282,7 @@ def main(argv: list[str] | None = None) -> int:
     venv.save(str(out / "vecnormalize.pkl"))
     venv.close()
     eval_env.close()
-    learning_curve(out, out / "learning_curve.png")
+    learning_curve(out, out / "learning_curve.png", cfg.get("decision", "control"))
     # final evaluation on fixed seeds, with a Rerun recording of the best policy's rollout
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     from evaluate import evaluate_run

@@ -239,6 +239,8 @@ class AmputeeWalkEnv(gym.Env):
         self._non_foot_y = np.array([3 * k + 1 for k, n in enumerate(m.nodes) if n not in self._foot_nodes], dtype=int)
         n_obs = 2 * len(self.segments) + (3 if self.hydraulics and self._pknee else 0) + len(self._feet) + 1 + 3 + 1
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(n_obs,), dtype=np.float64)
+        #: index of the observation's time since the last heel strike [s]
+        self.t_heel_index = n_obs - 5
         self.total_mass = float(cs.masses.reshape(-1, 3)[:, 0].sum())
         self._base_state: State | None = None
         self._viewer = None

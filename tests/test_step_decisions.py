@@ -1,0 +1,80 @@
+"""One decision per walking step: the training wrapper and the evaluation's held policy."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from amputee_gym.env import AmputeeWalkEnv
+from amputee_gym.env.step_decisions import HeelStrikeDecisions, hold_until_heel_strike
+
+KW = dict(action_mode="damping", slope_deg=2.25)
+
+
+def _actions(n=200):
+    return np.random.default_rng(4).uniform(-1, 1, size=(n, 2)).astype(np.float32)
+
+
+def test_a_decision_lasts_from_heel_strike_to_heel_strike():
+    """Against the raw env stepped by hand: each decision ends on the control step whose
+    events hold a heel strike, and the rewards add up."""
+    acts = _actions()
+    wrapped = HeelStrikeDecisions(gym.wrappers.TimeLimit(AmputeeWalkEnv(**KW), max_episode_steps=300))
+    raw = AmputeeWalkEnv(**KW)
+    wrapped.reset(seed=11)
+    raw.reset(seed=11)
+    k, control = 0, 0
+    while True:
+        obs_w, r_w, term, trunc, info = wrapped.step(acts[k])
+        total, n = 0.0, 0
+        while True:
+            obs_r, r, t_r, _, inf_r = raw.step(acts[k])
+            total, n = total + r, n + 1
+            control += 1
+            if t_r or control == 300 or any(e[1] == "heel_strike" for e in inf_r.get("events", ())):
+                break
+        assert info["control_steps"] == n and r_w == pytest.approx(total, rel=1e-12, abs=1e-12)
+        np.testing.assert_array_equal(obs_w, obs_r)
+        k += 1
+        if term or trunc:
+            break
+    assert control == 300 or term
+    # one decision per step, and one for the stretch from the last strike to the end
+    assert k == inf_r["heel_strikes"] + 1 and k >= 5
+
+
+def test_the_held_policy_repeats_what_the_wrapper_holds():
+    """The evaluation's control-rate held policy and the training wrapper give the same
+    walk with the same sequence of decisions."""
+    acts = _actions()
+    calls = {"n": 0}
+
+    def per_decision(obs, env):
+        calls["n"] += 1
+        return acts[calls["n"] - 1]
+
+    raw = AmputeeWalkEnv(**KW)
+    held = hold_until_heel_strike(per_decision)
+    obs, _ = raw.reset(seed=3)
+    for _ in range(250):
+        obs, _, term, _, info_raw = raw.step(held(obs, raw))
+        if term:
+            break
+    wrapped = HeelStrikeDecisions(gym.wrappers.TimeLimit(AmputeeWalkEnv(**KW), max_episode_steps=250))
+    wrapped.reset(seed=3)
+    k = 0
+    while True:
+        _, _, term, trunc, info = wrapped.step(acts[k])
+        k += 1
+        if term or trunc:
+            break
+    assert calls["n"] == k
+    assert info["distance_m"] == info_raw["distance_m"] and info["heel_strikes"] == info_raw["heel_strikes"]
+    # a new episode starts with a new decision
+    obs, _ = raw.reset(seed=3)
+    held(obs, raw)
+    assert calls["n"] == k + 1
+
+
+def test_max_hold_is_checked():
+    with pytest.raises(ValueError, match="max_hold"):
+        HeelStrikeDecisions(AmputeeWalkEnv(**KW), max_hold=0)
