@@ -78,3 +78,50 @@ def test_the_held_policy_repeats_what_the_wrapper_holds():
 def test_max_hold_is_checked():
     with pytest.raises(ValueError, match="max_hold"):
         HeelStrikeDecisions(AmputeeWalkEnv(**KW), max_hold=0)
+
+
+# -- the hip swing controller -----------------------------------------------------------
+from amputee_gym.env.step_decisions import SWING_PARAMS, HipSwingActions, swing_action  # noqa: E402
+
+
+def _swing(target, kp=100.0, kd=10.0, push=0.0):
+    vals = (target, kp, kd, push)
+    return np.array([2 * (v - lo) / (hi - lo) - 1 for v, (_, lo, hi) in zip(vals, SWING_PARAMS)], dtype=np.float32)
+
+
+def test_swing_torque_is_the_pd_law_on_the_swing_thigh():
+    env = AmputeeWalkEnv(action_mode="hip", slope_deg=0.0)
+    w = HipSwingActions(env)
+    obs = np.zeros(env.observation_space.shape)
+    obs[0], obs[2], obs[4], obs[6] = 0.10, -0.05, 0.3, 1.1  # thigh_sound, socket angles [rad] and rates [rad/s]
+    obs[env.t_heel_index] = 0.3  # after the push
+    obs[11] = 1.0  # sound foot in stance: the prosthetic thigh swings, + torque drives it
+    tau = 80.0 * (0.4 - (-0.05 - 0.10)) - 5.0 * (1.1 - 0.3)
+    a = swing_action(_swing(0.4, 80.0, 5.0, 20.0), obs, env, w)
+    assert a[0] == pytest.approx(min(tau, 60.0) / 60.0, rel=1e-6)
+    obs[11], obs[12] = 0.0, 1.0  # prosthetic stance: the sound thigh swings, against the + direction
+    obs[env.t_heel_index] = 0.05  # the push is on
+    tau = 30.0 * (0.4 - (0.10 + 0.05)) - 5.0 * (0.3 - 1.1) + 20.0
+    a = swing_action(_swing(0.4, 30.0, 5.0, 20.0), obs, env, w)
+    assert a[0] == pytest.approx(-tau / 60.0, rel=1e-6)
+
+
+def test_a_larger_swing_target_lands_the_foot_farther_ahead():
+    """Foot placement: the first step's length grows with the target angle."""
+    lengths = []
+    for target in (0.2, 0.4, 0.6):
+        w = HipSwingActions(AmputeeWalkEnv(action_mode="hip", slope_deg=2.25))
+        w.reset(seed=0)
+        for _ in range(80):
+            _, _, term, _, info = w.step(_swing(target))
+            if any(e[1] == "heel_strike" for e in info.get("events", ())) or term:
+                break
+        assert not term
+        lengths.append(info["distance_m"])
+    assert lengths[0] < lengths[1] < lengths[2]
+    assert lengths[2] - lengths[0] > 0.08  # [m]
+
+
+def test_swing_controller_needs_a_hip_torque():
+    with pytest.raises(ValueError, match="hip torque"):
+        HipSwingActions(AmputeeWalkEnv(action_mode="damping", slope_deg=2.25))

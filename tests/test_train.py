@@ -160,6 +160,12 @@ def test_envs_per_worker_selects_the_grouped_vec_env(tmp_path):
         assert "decision = 'sometimes'" in str(exc)
     else:
         raise AssertionError("decision = 'sometimes' was accepted")
+    try:
+        ppo.load_config(_config(tmp_path, controller="pid"))
+    except SystemExit as exc:
+        assert "controller = 'pid'" in str(exc)
+    else:
+        raise AssertionError("controller = 'pid' was accepted")
 
 
 def test_heel_strike_decisions_train_and_evaluate(tmp_path):
@@ -182,3 +188,17 @@ def test_heel_strike_decisions_train_and_evaluate(tmp_path):
     # a decision lasts a walking step (~0.4-0.8 s, 20-40 control steps): an episode of at most
     # 100 control steps holds few decisions
     assert lengths and max(lengths) <= 10
+
+
+def test_hip_swing_controller_trains_and_evaluates(tmp_path):
+    """controller: hip_swing with per-step decisions, end to end."""
+    out = tmp_path / "swing"
+    cfg = _config(tmp_path, decision="heel_strike", controller="hip_swing", total_timesteps=64,
+                  env={"model": "amputee_walker", "action_mode": "hip+damping", "slope_deg": 2.25},
+                  ppo={"n_steps": 32, "batch_size": 32, "n_epochs": 1, "policy_kwargs": {"net_arch": [16]}},
+                  eval={"freq_steps": 64, "episodes": 1}, checkpoint={"freq_steps": 64})
+    r = _train(cfg, out)
+    assert r.returncode == 0, r.stderr[-3000:]
+    ep = json.loads((out / "final_eval.json").read_text())["episodes"][0]
+    assert ep["steps"] == 1000 or ep["fell"]
+    assert math.isfinite(ep["distance_m"]) and ep["distance_m"] > 0

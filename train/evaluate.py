@@ -82,15 +82,35 @@ def sb3_policy(run_dir: Path, model_path: Path | None = None):
     return policy
 
 
+def _through_swing_controller(policy):
+    """A control-rate policy that turns ``policy``'s swing-controller parameters into the
+    env's action, as HipSwingActions does in training."""
+    from amputee_gym.env.step_decisions import HipSwingActions, swing_action
+
+    wrappers = {}
+
+    def controlled(obs, env):
+        w = wrappers.get(id(env))
+        if w is None:
+            w = wrappers[id(env)] = HipSwingActions(env)
+        return swing_action(policy(obs, env), obs, env, w)
+
+    controlled.__name__ = getattr(policy, "__name__", "policy")
+    return controlled
+
+
 def evaluate_run(run_dir: Path, episodes: int = 20, rerun: str | None = None, model_path: Path | None = None,
                  action_noise: float = 0.0) -> dict:
     run_dir = Path(run_dir)
     env_kwargs = _env_kwargs(run_dir / "config.yaml")
     policy = sb3_policy(run_dir, model_path)
-    if yaml.safe_load((run_dir / "config.yaml").read_text()).get("decision") == "heel_strike":
+    cfg = yaml.safe_load((run_dir / "config.yaml").read_text())
+    if cfg.get("decision") == "heel_strike":
         from amputee_gym.env.step_decisions import hold_until_heel_strike
 
         policy = hold_until_heel_strike(policy)  # as HeelStrikeDecisions held it in training
+    if cfg.get("controller") == "hip_swing":
+        policy = _through_swing_controller(policy)
     env = AmputeeWalkEnv(**env_kwargs)
     res = evaluate(env, policy, list(range(SEED0, SEED0 + episodes)), action_noise=action_noise)
     if rerun:

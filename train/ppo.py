@@ -9,6 +9,7 @@ checkpoints (``checkpoints/``), ``learning_curve.png``, ``final_eval.json`` and
 ``--resume DIR`` continues from the last checkpoint in DIR and keeps the timestep count.
 A config's ``decision: heel_strike`` trains one decision per walking step
 (``amputee_gym/env/step_decisions.py``); its timesteps then count decisions.
+``controller: hip_swing`` makes the action the parameters of a PD hip swing controller.
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ import numpy as np  # noqa: E402
 import yaml  # noqa: E402
 
 CONFIG_KEYS = {"name", "env", "max_episode_steps", "n_envs", "seed", "total_timesteps", "normalize", "ppo", "eval",
-               "checkpoint", "eval_env", "envs_per_worker", "pin_workers", "decision"}
+               "checkpoint", "eval_env", "envs_per_worker", "pin_workers", "decision", "controller"}
 
 
 def load_config(path: str | Path) -> dict:
@@ -55,6 +56,10 @@ def load_config(path: str | Path) -> dict:
     if cfg["decision"] not in DECISIONS:
         raise SystemExit(f"{path}: decision = {cfg['decision']!r}; valid: {', '.join(DECISIONS)} (one action per "
                          "control step, or one held from heel strike to heel strike)")
+    cfg.setdefault("controller", None)
+    if cfg["controller"] not in (None, "hip_swing"):
+        raise SystemExit(f"{path}: controller = {cfg['controller']!r}; valid: hip_swing (the action sets a PD hip "
+                         "swing controller, amputee_gym/env/step_decisions.py), or leave it out")
     cfg.setdefault("seed", 0)
     cfg.setdefault("max_episode_steps", 1000)
     cfg.setdefault("total_timesteps", 100_000)
@@ -77,7 +82,7 @@ def eval_env_kwargs(cfg: dict) -> dict:
 
 
 def make_env_fn(env_kwargs: dict, max_episode_steps: int, rank: int, seed: int, monitor_dir: Path | None,
-                decision: str = "control"):
+                decision: str = "control", controller: str | None = None):
     def _init():
         import signal
 
@@ -90,7 +95,12 @@ def make_env_fn(env_kwargs: dict, max_episode_steps: int, rank: int, seed: int, 
         import amputee_gym  # noqa: F401
         from amputee_gym.env import AmputeeWalkEnv
 
-        env = gym.wrappers.TimeLimit(AmputeeWalkEnv(**env_kwargs), max_episode_steps=max_episode_steps)
+        env = AmputeeWalkEnv(**env_kwargs)
+        if controller == "hip_swing":
+            from amputee_gym.env.step_decisions import HipSwingActions
+
+            env = HipSwingActions(env)
+        env = gym.wrappers.TimeLimit(env, max_episode_steps=max_episode_steps)
         if decision == "heel_strike":  # outside the time limit, which still counts control steps
             from amputee_gym.env.step_decisions import HeelStrikeDecisions
 
@@ -113,7 +123,8 @@ def build_vec_env(cfg: dict, out: Path | None, seed_offset: int = 0, n_envs: int
         mon = out / "monitor"
         mon.mkdir(parents=True, exist_ok=True)
     fns = [make_env_fn(cfg["env"] if env_kwargs is None else env_kwargs, cfg["max_episode_steps"], i,
-                       int(cfg["seed"]) + seed_offset, mon, cfg.get("decision", "control")) for i in range(n)]
+                       int(cfg["seed"]) + seed_offset, mon, cfg.get("decision", "control"),
+                       cfg.get("controller")) for i in range(n)]
     if n == 1:
         return DummyVecEnv(fns)
     k = int(cfg.get("envs_per_worker", 1))

@@ -77,3 +77,94 @@ def hold_until_heel_strike(policy: Callable[[np.ndarray, Any], np.ndarray], max_
 
     held.__name__ = f"{getattr(policy, '__name__', 'policy')} (held per step)"
     return held
+
+
+# -------------------------------------------------------------------------------------
+# a low-level hip swing controller whose parameters are the decision
+# -------------------------------------------------------------------------------------
+#: the swing controller's parameters and their ranges: target angle of the swing thigh
+#: ahead of the stance thigh [rad], stiffness [N·m/rad], damping [N·m·s/rad], and a
+#: push torque on the swing thigh for the first ``SWING_PUSH_S`` of the step [N·m]
+SWING_PARAMS = (("target_rad", 0.1, 0.7), ("kp_Nm_per_rad", 0.0, 200.0), ("kd_Nms_per_rad", 0.0, 20.0),
+                ("push_Nm", -30.0, 60.0))
+SWING_PUSH_S = 0.15
+
+
+class HipSwingActions(gym.ActionWrapper):
+    """Actions that set a PD hip swing controller instead of the hip torque.
+
+    The action is ``len(SWING_PARAMS)`` numbers in [-1, 1] (mapped linearly onto the
+    ranges of :data:`SWING_PARAMS`), followed by the env's damping entries, if its
+    action mode has them. Each control step the torque is
+
+    ``τ = kp (target − φ) − kd φ̇ + push·[t since heel strike < SWING_PUSH_S]``,
+
+    on the swing thigh (the reaction on the stance thigh), with φ the angle of the
+    swing thigh ahead of the stance thigh [rad], clipped to the env's hip torque limit.
+    With :class:`HeelStrikeDecisions` outside it, the agent chooses the controller once
+    per walking step: the swing target sets where the foot lands.
+    """
+
+    def __init__(self, env: gym.Env):
+        super().__init__(env)
+        base = env.unwrapped
+        if "hip" not in base.action_mode:
+            raise ValueError(f"HipSwingActions needs an action mode with hip torque; the env has "
+                             f"{base.action_mode!r}")
+        legs = base.model.meta.get("legs") or {}
+        feet = base.foot_names
+        if sorted(legs) != sorted(feet) or len(feet) != 2:
+            raise ValueError(f"model {base.model_name!r}: HipSwingActions needs two legs named as its feet "
+                             f"(legs {sorted(legs)}, feet {feet})")
+        # observation indices: each leg's thigh angle and rate, and its foot's stance flag
+        ns = len(base.segments)
+        stance0 = 2 * ns + (3 if base.hydraulics and base._pknee else 0)
+        self._legs = []
+        for name in feet:
+            k = base.segments.index(legs[name][0])
+            self._legs.append((k, ns + k, stance0 + feet.index(name)))
+        # + hip torque swings the thigh of the leg whose node carries the actuator
+        self._plus = next(name for name in feet if base.hip.node in base.model.element(legs[name][0]).nodes)
+        n_extra = base.action_space.shape[0] - 1
+        self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(len(SWING_PARAMS) + n_extra,), dtype=np.float32)
+        self._obs = None
+
+    def reset(self, **kw):
+        obs, info = self.env.reset(**kw)
+        self._obs = obs
+        return obs, info
+
+    def step(self, action):
+        obs, r, term, trunc, info = super().step(action)
+        self._obs = obs
+        return obs, r, term, trunc, info
+
+    def action(self, action):
+        return swing_action(action, self._obs, self.env.unwrapped, self)
+
+
+def swing_parameters(action: np.ndarray) -> dict[str, float]:
+    """The controller parameters [SI units] of an action's first entries."""
+    a = np.clip(np.asarray(action, dtype=np.float64)[:len(SWING_PARAMS)], -1.0, 1.0)
+    return {name: lo + (x + 1) / 2 * (hi - lo) for (name, lo, hi), x in zip(SWING_PARAMS, a)}
+
+
+def swing_action(action: np.ndarray, obs: np.ndarray, env: Any, wrapper: HipSwingActions) -> np.ndarray:
+    """The env action (normalised hip torque, then damping) of a swing-controller action."""
+    a = np.asarray(action, dtype=np.float64)
+    if a.shape != wrapper.action_space.shape:
+        raise ValueError(f"swing-controller action has shape {a.shape}; expected {wrapper.action_space.shape}")
+    p = swing_parameters(a)
+    (ta, ra, sa), (tb, rb, sb) = wrapper._legs
+    a_stance = obs[sa] > 0.5
+    # swing thigh minus stance thigh, in the direction the + torque drives
+    if a_stance:
+        phi, phid, swing = obs[tb] - obs[ta], obs[rb] - obs[ra], env.foot_names[1]
+    else:
+        phi, phid, swing = obs[ta] - obs[tb], obs[ra] - obs[rb], env.foot_names[0]
+    tau = p["kp_Nm_per_rad"] * (p["target_rad"] - phi) - p["kd_Nms_per_rad"] * phid
+    if obs[env.t_heel_index] < SWING_PUSH_S:
+        tau += p["push_Nm"]
+    sign = 1.0 if swing == wrapper._plus else -1.0
+    hip = float(np.clip(sign * tau / env.max_hip_torque, -1.0, 1.0))
+    return np.concatenate([[hip], np.clip(a[len(SWING_PARAMS):], -1.0, 1.0)]).astype(np.float32)
