@@ -75,6 +75,22 @@ def test_the_held_policy_repeats_what_the_wrapper_holds():
     assert calls["n"] == k + 1
 
 
+def test_mean_decisions_average_the_held_rewards():
+    """heel_strike_mean: each decision's reward is the mean over its control steps (the
+    sum wrapper's reward over its control_steps), on the same walk."""
+    acts = _actions()
+    envs = [HeelStrikeDecisions(gym.wrappers.TimeLimit(AmputeeWalkEnv(**KW), max_episode_steps=200), mean=m)
+            for m in (False, True)]
+    for e in envs:
+        e.reset(seed=2)
+    for k in range(6):
+        (_, r_sum, t1, tr1, i1), (_, r_mean, t2, tr2, i2) = (e.step(acts[k]) for e in envs)
+        assert i1["control_steps"] == i2["control_steps"] and (t1, tr1) == (t2, tr2)
+        assert r_mean == pytest.approx(r_sum / i1["control_steps"], rel=1e-12)
+        if t1 or tr1:
+            break
+
+
 def test_max_hold_is_checked():
     with pytest.raises(ValueError, match="max_hold"):
         HeelStrikeDecisions(AmputeeWalkEnv(**KW), max_hold=0)

@@ -105,7 +105,7 @@ def evaluate_run(run_dir: Path, episodes: int = 20, rerun: str | None = None, mo
     env_kwargs = _env_kwargs(run_dir / "config.yaml")
     policy = sb3_policy(run_dir, model_path)
     cfg = yaml.safe_load((run_dir / "config.yaml").read_text())
-    if cfg.get("decision") == "heel_strike":
+    if str(cfg.get("decision", "control")).startswith("heel_strike"):
         from amputee_gym.env.step_decisions import hold_until_heel_strike
 
         policy = hold_until_heel_strike(policy)  # as HeelStrikeDecisions held it in training

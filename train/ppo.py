@@ -55,7 +55,8 @@ def load_config(path: str | Path) -> dict:
 
     if cfg["decision"] not in DECISIONS:
         raise SystemExit(f"{path}: decision = {cfg['decision']!r}; valid: {', '.join(DECISIONS)} (one action per "
-                         "control step, or one held from heel strike to heel strike)")
+                         "control step, or one held from heel strike to heel strike, its rewards summed or "
+                         "averaged)")
     cfg.setdefault("controller", None)
     if cfg["controller"] not in (None, "hip_swing"):
         raise SystemExit(f"{path}: controller = {cfg['controller']!r}; valid: hip_swing (the action sets a PD hip "
@@ -101,10 +102,10 @@ def make_env_fn(env_kwargs: dict, max_episode_steps: int, rank: int, seed: int, 
 
             env = HipSwingActions(env)
         env = gym.wrappers.TimeLimit(env, max_episode_steps=max_episode_steps)
-        if decision == "heel_strike":  # outside the time limit, which still counts control steps
+        if decision.startswith("heel_strike"):  # outside the time limit, which still counts control steps
             from amputee_gym.env.step_decisions import HeelStrikeDecisions
 
-            env = HeelStrikeDecisions(env)
+            env = HeelStrikeDecisions(env, mean=decision == "heel_strike_mean")
         env = Monitor(env, str(monitor_dir / f"env_{rank}") if monitor_dir is not None else None,
                       info_keywords=("distance_m",))
         env.reset(seed=seed + rank)
@@ -203,14 +204,14 @@ def learning_curve(run_dir: Path, png: Path, decision: str = "control") -> None:
             continue
         t = np.cumsum(data["l"]) * 1  # per-env control steps
         a1.plot(t, data["r"], lw=0.5, alpha=0.7, label=f.stem)
-    a1.set_xlabel("decisions (walking steps, per env)" if decision == "heel_strike" else "control steps (per env)")
+    a1.set_xlabel("decisions (walking steps, per env)" if decision.startswith("heel_strike") else "control steps (per env)")
     a1.set_ylabel("episode return")
     a1.set_title("training episodes")
     ev = run_dir / "eval" / "evaluations.npz"
     if ev.exists():
         d = np.load(ev)
         a2.errorbar(d["timesteps"], d["results"].mean(1), yerr=d["results"].std(1), fmt="o-", ms=3)
-        a2.set_xlabel("timesteps (decisions)" if decision == "heel_strike" else "timesteps")
+        a2.set_xlabel("timesteps (decisions)" if decision.startswith("heel_strike") else "timesteps")
         a2.set_ylabel("evaluation return")
         a2.set_title("evaluation (deterministic)")
     fig.tight_layout()

@@ -20,8 +20,9 @@ from typing import Any, Callable
 import gymnasium as gym
 import numpy as np
 
-#: ``decision`` values of a training config
-DECISIONS = ("control", "heel_strike")
+#: ``decision`` values of a training config: one action per control step; one per
+#: walking step with the held steps' rewards summed; or averaged (see HeelStrikeDecisions)
+DECISIONS = ("control", "heel_strike", "heel_strike_mean")
 
 
 def _heel_struck(info: dict[str, Any]) -> bool:
@@ -32,17 +33,22 @@ class HeelStrikeDecisions(gym.Wrapper):
     """Hold each action until the control step on which a heel strike happens (or the
     episode ends, or ``max_hold`` control steps pass without one).
 
-    The reward is the sum of the held control steps' rewards; the info is the last
-    control step's, with ``control_steps`` (how many were held) and ``events`` (those of
-    all the held steps). Put it outside ``TimeLimit``, so the time limit still counts
-    control steps.
+    The reward is the sum of the held control steps' rewards, or with ``mean=True``
+    their mean. PPO discounts per decision, not per second, so with sums a decision
+    that lasts longer is worth more: a policy can learn to hold one decision with no
+    heel strike for ``max_hold`` steps and fall (seen with the hip swing controller).
+    The mean makes every decision weigh the same, whatever its length. The info is the
+    last control step's, with ``control_steps`` (how many were held) and ``events``
+    (those of all the held steps). Put it outside ``TimeLimit``, so the time limit
+    still counts control steps.
     """
 
-    def __init__(self, env: gym.Env, max_hold: int = 100):
+    def __init__(self, env: gym.Env, max_hold: int = 100, mean: bool = False):
         super().__init__(env)
         if not (isinstance(max_hold, int) and max_hold >= 1):
             raise ValueError(f"max_hold={max_hold!r}: give a whole number of control steps >= 1")
         self.max_hold = max_hold
+        self.mean = bool(mean)
 
     def step(self, action):
         total, events = 0.0, []
@@ -56,7 +62,7 @@ class HeelStrikeDecisions(gym.Wrapper):
         info["control_steps"] = n
         if events:
             info["events"] = events
-        return obs, total, term, trunc, info
+        return obs, total / n if self.mean else total, term, trunc, info
 
 
 def hold_until_heel_strike(policy: Callable[[np.ndarray, Any], np.ndarray], max_hold: int = 100):

@@ -1,0 +1,47 @@
+# Hip torque on level ground through a PD hip swing controller whose parameters
+# (swing target angle, stiffness, damping, early-swing push) the policy chooses once per
+# walking step (controller: hip_swing, decision: heel_strike;
+# amputee_gym/env/step_decisions.py). The swing target sets where the foot lands: a
+# direct action on step length, which every 50 Hz hip policy kept at 0.19-0.28 m.
+# Per-step decisions are what made the damping policy work (damping_slope_steps).
+# hip_level's reward weights, alive 1.0: with forward 3 and alive 0.5 the policy
+# collapsed in 30k decisions into one held decision and a fall (a lunge, ~2 s); so
+# did forward 1 / alive 1 with summed rewards, since PPO discounts per decision and a
+# decision held 100 control steps with no heel strike collects 4x a walking step's
+# reward. heel_strike_mean averages each decision's rewards instead.
+# Result: it did not learn to walk. Stopped at 44k decisions (~5 min): every
+# evaluation episode ended after 2 decisions (one step, then a fall); training episodes
+# never held more than 6. No PD swing setting walks on level ground here (CMA-ES found
+# none that walks 6 s with fixed parameters), so PPO has no walking gait to adapt.
+name: hip_level_swing
+decision: heel_strike_mean
+controller: hip_swing
+env:
+  model: amputee_walker
+  action_mode: hip
+  slope_deg: 0.0
+  control_dt: 0.02
+  forward_reward_weight: 1.0
+  energy_cost_weight: 1.0
+  alive_bonus: 1.0
+  max_hip_torque: 60.0
+  reset_noise_scale: 0.002
+max_episode_steps: 1000
+n_envs: 8
+envs_per_worker: 4
+pin_workers: true
+seed: 0
+total_timesteps: 100000
+normalize: {norm_obs: true, norm_reward: true, clip_obs: 10.0, gamma: 0.98}
+ppo:
+  n_steps: 64
+  batch_size: 128
+  n_epochs: 10
+  gamma: 0.98
+  gae_lambda: 0.95
+  learning_rate: 3.0e-4
+  clip_range: 0.2
+  ent_coef: 0.0
+  policy_kwargs: {net_arch: [64, 64], log_std_init: -0.5}
+eval: {freq_steps: 4000, episodes: 10}
+checkpoint: {freq_steps: 10000}
