@@ -2,6 +2,7 @@
 
 import json
 import math
+import re
 import signal
 import subprocess
 import sys
@@ -9,6 +10,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pytest
 import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -142,30 +144,11 @@ def test_envs_per_worker_selects_the_grouped_vec_env(tmp_path):
         assert obs.shape == obs2.shape == (4, 18) and np.all(np.isfinite(rew)) and len(infos) == 4
     finally:
         venv.close()
-    try:
-        ppo.load_config(_config(tmp_path, envs_per_worker=0))
-    except SystemExit as exc:
-        assert "envs_per_worker = 0" in str(exc)
-    else:
-        raise AssertionError("envs_per_worker = 0 was accepted")
-    try:
-        ppo.load_config(_config(tmp_path, pin_workers="yes"))
-    except SystemExit as exc:
-        assert "pin_workers = 'yes'" in str(exc)
-    else:
-        raise AssertionError("pin_workers = 'yes' was accepted")
-    try:
-        ppo.load_config(_config(tmp_path, decision="sometimes"))
-    except SystemExit as exc:
-        assert "decision = 'sometimes'" in str(exc)
-    else:
-        raise AssertionError("decision = 'sometimes' was accepted")
-    try:
-        ppo.load_config(_config(tmp_path, controller="pid"))
-    except SystemExit as exc:
-        assert "controller = 'pid'" in str(exc)
-    else:
-        raise AssertionError("controller = 'pid' was accepted")
+    # each bad value is refused, with the field and the value named
+    for field, bad in (("envs_per_worker", 0), ("pin_workers", "yes"), ("decision", "sometimes"),
+                       ("controller", "pid")):
+        with pytest.raises(SystemExit, match=re.escape(f"{field} = {bad!r}")):
+            ppo.load_config(_config(tmp_path, **{field: bad}))
 
 
 def test_heel_strike_decisions_train_and_evaluate(tmp_path):
