@@ -113,12 +113,12 @@ def test_swing_torque_is_the_pd_law_on_the_swing_thigh():
     obs[env.t_heel_index] = 0.3  # after the push
     obs[11] = 1.0  # sound foot in stance: the prosthetic thigh swings, + torque drives it
     tau = 80.0 * (0.4 - (-0.05 - 0.10)) - 5.0 * (1.1 - 0.3)
-    a = swing_action(_swing(0.4, 80.0, 5.0, 20.0), obs, env, w)
+    a = swing_action(_swing(0.4, 80.0, 5.0, 20.0), obs, env, w.geometry)
     assert a[0] == pytest.approx(min(tau, 60.0) / 60.0, rel=1e-6)
     obs[11], obs[12] = 0.0, 1.0  # prosthetic stance: the sound thigh swings, against the + direction
     obs[env.t_heel_index] = 0.05  # the push is on
     tau = 30.0 * (0.4 - (0.10 + 0.05)) - 5.0 * (0.3 - 1.1) + 20.0
-    a = swing_action(_swing(0.4, 30.0, 5.0, 20.0), obs, env, w)
+    a = swing_action(_swing(0.4, 30.0, 5.0, 20.0), obs, env, w.geometry)
     assert a[0] == pytest.approx(-tau / 60.0, rel=1e-6)
 
 

@@ -85,15 +85,14 @@ def sb3_policy(run_dir: Path, model_path: Path | None = None):
 def _through_swing_controller(policy):
     """A control-rate policy that turns ``policy``'s swing-controller parameters into the
     env's action, as HipSwingActions does in training."""
-    from amputee_gym.env.step_decisions import HipSwingActions, swing_action
+    from amputee_gym.env.step_decisions import swing_action, swing_geometry
 
-    wrappers = {}
+    seen: dict = {"env": None, "geometry": None}
 
     def controlled(obs, env):
-        w = wrappers.get(id(env))
-        if w is None:
-            w = wrappers[id(env)] = HipSwingActions(env)
-        return swing_action(policy(obs, env), obs, env, w)
+        if seen["env"] is not env:
+            seen["env"], seen["geometry"] = env, swing_geometry(env)
+        return swing_action(policy(obs, env), obs, env, seen["geometry"])
 
     controlled.__name__ = getattr(policy, "__name__", "policy")
     return controlled

@@ -15,6 +15,7 @@ strike, so that evaluation runs at the control rate with the same held actions.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any, Callable
 
 import gymnasium as gym
@@ -113,26 +114,8 @@ class HipSwingActions(gym.ActionWrapper):
 
     def __init__(self, env: gym.Env):
         super().__init__(env)
-        base = env.unwrapped
-        if "hip" not in base.action_mode:
-            raise ValueError(f"HipSwingActions needs an action mode with hip torque; the env has "
-                             f"{base.action_mode!r}")
-        legs = base.model.meta.get("legs") or {}
-        feet = base.foot_names
-        if sorted(legs) != sorted(feet) or len(feet) != 2:
-            raise ValueError(f"model {base.model_name!r}: HipSwingActions needs two legs named as its feet "
-                             f"(legs {sorted(legs)}, feet {feet})")
-        # observation indices: each leg's thigh angle and rate, and its foot's stance flag
-        ns = len(base.segments)
-        stance0 = 2 * ns + (3 if base.hydraulics and base._pknee else 0)
-        self._legs = []
-        for name in feet:
-            k = base.segments.index(legs[name][0])
-            self._legs.append((k, ns + k, stance0 + feet.index(name)))
-        # + hip torque swings the thigh of the leg whose node carries the actuator
-        self._plus = next(name for name in feet if base.hip.node in base.model.element(legs[name][0]).nodes)
-        n_extra = base.action_space.shape[0] - 1
-        self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(len(SWING_PARAMS) + n_extra,), dtype=np.float32)
+        self.geometry = swing_geometry(env.unwrapped)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(self.geometry.n_action,), dtype=np.float32)
         self._obs = None
 
     def reset(self, **kw):
@@ -146,7 +129,39 @@ class HipSwingActions(gym.ActionWrapper):
         return obs, r, term, trunc, info
 
     def action(self, action):
-        return swing_action(action, self._obs, self.env.unwrapped, self)
+        return swing_action(action, self._obs, self.env.unwrapped, self.geometry)
+
+
+@dataclass(frozen=True)
+class SwingGeometry:
+    """Where the swing controller reads an env's observation: per foot (in the env's
+    ``foot_names`` order) the indices of its leg's thigh angle, thigh rate and stance
+    flag; the foot whose thigh + hip torque swings forward; the action's length."""
+
+    legs: tuple[tuple[int, int, int], tuple[int, int, int]]
+    plus: str
+    n_action: int
+
+
+def swing_geometry(env: Any) -> SwingGeometry:
+    """The :class:`SwingGeometry` of an (unwrapped) AmputeeWalkEnv, with clear errors
+    for one the controller cannot drive."""
+    if "hip" not in env.action_mode:
+        raise ValueError(f"HipSwingActions needs an action mode with hip torque; the env has {env.action_mode!r}")
+    legs = env.model.meta.get("legs") or {}
+    feet = env.foot_names
+    if sorted(legs) != sorted(feet) or len(feet) != 2:
+        raise ValueError(f"model {env.model_name!r}: HipSwingActions needs two legs named as its feet "
+                         f"(legs {sorted(legs)}, feet {feet})")
+    ns = len(env.segments)
+    stance0 = 2 * ns + (3 if env.hydraulics and env._pknee else 0)
+    idx = []
+    for name in feet:
+        k = env.segments.index(legs[name][0])
+        idx.append((k, ns + k, stance0 + feet.index(name)))
+    # + hip torque swings the thigh of the leg whose node carries the actuator
+    plus = next(name for name in feet if env.hip.node in env.model.element(legs[name][0]).nodes)
+    return SwingGeometry((idx[0], idx[1]), plus, len(SWING_PARAMS) + env.action_space.shape[0] - 1)
 
 
 def swing_parameters(action: np.ndarray) -> dict[str, float]:
@@ -155,13 +170,13 @@ def swing_parameters(action: np.ndarray) -> dict[str, float]:
     return {name: lo + (x + 1) / 2 * (hi - lo) for (name, lo, hi), x in zip(SWING_PARAMS, a)}
 
 
-def swing_action(action: np.ndarray, obs: np.ndarray, env: Any, wrapper: HipSwingActions) -> np.ndarray:
+def swing_action(action: np.ndarray, obs: np.ndarray, env: Any, geometry: SwingGeometry) -> np.ndarray:
     """The env action (normalised hip torque, then damping) of a swing-controller action."""
     a = np.asarray(action, dtype=np.float64)
-    if a.shape != wrapper.action_space.shape:
-        raise ValueError(f"swing-controller action has shape {a.shape}; expected {wrapper.action_space.shape}")
+    if a.shape != (geometry.n_action,):
+        raise ValueError(f"swing-controller action has shape {a.shape}; expected ({geometry.n_action},)")
     p = swing_parameters(a)
-    (ta, ra, sa), (tb, rb, sb) = wrapper._legs
+    (ta, ra, sa), (tb, rb, sb) = geometry.legs
     a_stance = obs[sa] > 0.5
     # swing thigh minus stance thigh, in the direction the + torque drives
     if a_stance:
@@ -171,6 +186,6 @@ def swing_action(action: np.ndarray, obs: np.ndarray, env: Any, wrapper: HipSwin
     tau = p["kp_Nm_per_rad"] * (p["target_rad"] - phi) - p["kd_Nms_per_rad"] * phid
     if obs[env.t_heel_index] < SWING_PUSH_S:
         tau += p["push_Nm"]
-    sign = 1.0 if swing == wrapper._plus else -1.0
+    sign = 1.0 if swing == geometry.plus else -1.0
     hip = float(np.clip(sign * tau / env.max_hip_torque, -1.0, 1.0))
     return np.concatenate([[hip], np.clip(a[len(SWING_PARAMS):], -1.0, 1.0)]).astype(np.float32)
