@@ -1,6 +1,10 @@
-"""The evaluation's robustness probe: Gaussian action noise."""
+"""The evaluation's robustness probe (Gaussian action noise) and its horizon."""
 
+import json
 import math
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -62,12 +66,26 @@ def test_noisy_episodes_are_reproducible_per_seed_and_differ_between_seeds():
     assert summary["action_noise"] == 0.3 and summary["distance_m_mean"] == a["distance_m"]
 
 
-def test_evaluate_cli_refuses_negative_noise():
-    import subprocess
-    import sys
-    from pathlib import Path
+SCRIPT = Path(__file__).resolve().parents[1] / "train" / "evaluate.py"
 
-    script = Path(__file__).resolve().parents[1] / "train" / "evaluate.py"
-    r = subprocess.run([sys.executable, str(script), "passive", "--episodes", "1", "--action-noise", "-0.5"],
+
+def test_evaluate_cli_refuses_negative_noise():
+    r = subprocess.run([sys.executable, str(SCRIPT), "passive", "--episodes", "1", "--action-noise", "-0.5"],
                        capture_output=True, text=True)
     assert r.returncode != 0 and "--action-noise -0.5" in r.stderr
+
+
+def test_evaluate_cli_horizon_in_seconds(tmp_path):
+    # 0.5 s at hip_level's control_dt of 0.02 s is 25 control steps; the passive walker on
+    # level ground takes ~2.5 s to fall, so every episode runs the whole horizon
+    out = tmp_path / "passive.json"
+    r = subprocess.run([sys.executable, str(SCRIPT), "passive", "--episodes", "2", "--seconds", "0.5",
+                        "--json", str(out)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr[-2000:]
+    res = json.loads(out.read_text())
+    assert [e["steps"] for e in res["episodes"]] == [25, 25] and not any(e["fell"] for e in res["episodes"])
+    assert abs(res["episodes"][0]["time_s"] - 0.5) < 1e-9 and "horizon 0.5 s" in r.stdout
+    for bad in ("0", "-3", "nan", "0.001"):
+        r = subprocess.run([sys.executable, str(SCRIPT), "passive", "--episodes", "1", "--seconds", bad],
+                           capture_output=True, text=True)
+        assert r.returncode != 0 and "--seconds" in r.stderr, (bad, r.stderr[-500:])

@@ -1,14 +1,15 @@
 """Evaluate a trained run or a baseline on fixed seeds, with one table for all.
 
     python train/evaluate.py RUN_DIR_OR_BASELINE [--episodes N] [--rerun FILE] [--config CFG]
-                             [--action-noise SIGMA]
+                             [--action-noise SIGMA] [--seconds S]
 
 Baselines: ``passive`` (zero torque, nominal damping), ``best_fixed_damping`` (the
 best constant damping of a grid, chosen on the same seeds), ``pd_hip`` (a scripted PD
 hip swing). A baseline runs in the env of ``--config`` (default: hip_level's env with
 the action mode it needs). Seeds are 1000, 1001, … for every controller.
 ``--action-noise SIGMA`` adds N(0, SIGMA²) to every action (normalised units), a
-robustness probe: how much disturbance a gait takes before it falls.
+robustness probe: how much disturbance a gait takes before it falls. ``--seconds S``
+sets each episode's horizon (default 20 s, the issue's; 1000 control steps of 0.02 s).
 """
 
 from __future__ import annotations
@@ -98,8 +99,18 @@ def _through_swing_controller(policy):
     return controlled
 
 
+def horizon_steps(env_kwargs: dict, seconds: float) -> int:
+    """Control steps in ``seconds`` [s] at the env's ``control_dt`` (default 0.02 s)."""
+    dt = float(env_kwargs.get("control_dt", 0.02))
+    if not (np.isfinite(seconds) and seconds >= dt):
+        raise ValueError(f"seconds={seconds!r}: give a horizon of at least one control step ({dt} s)")
+    return int(round(seconds / dt))
+
+
 def evaluate_run(run_dir: Path, episodes: int = 20, rerun: str | None = None, model_path: Path | None = None,
-                 action_noise: float = 0.0) -> dict:
+                 action_noise: float = 0.0, seconds: float = 20.0) -> dict:
+    """A run's policy (as it was composed in training) on seeds 1000, 1001, …, for
+    ``seconds`` [s] per episode."""
     run_dir = Path(run_dir)
     env_kwargs = _env_kwargs(run_dir / "config.yaml")
     policy = sb3_policy(run_dir, model_path)
@@ -111,22 +122,25 @@ def evaluate_run(run_dir: Path, episodes: int = 20, rerun: str | None = None, mo
     if cfg.get("controller") == "hip_swing":
         policy = _through_swing_controller(policy)
     env = AmputeeWalkEnv(**env_kwargs)
-    res = evaluate(env, policy, list(range(SEED0, SEED0 + episodes)), action_noise=action_noise)
+    n = horizon_steps(env_kwargs, seconds)
+    res = evaluate(env, policy, list(range(SEED0, SEED0 + episodes)), max_steps=n, action_noise=action_noise)
     if rerun:
-        _record(env_kwargs, policy, SEED0, rerun)
+        _record(env_kwargs, policy, SEED0, rerun, n)
     return res
 
 
-def best_fixed_damping(env_kwargs: dict, seeds: list[int], grid: int = 4, action_noise: float = 0.0):
+def best_fixed_damping(env_kwargs: dict, seeds: list[int], grid: int = 4, action_noise: float = 0.0,
+                       max_steps: int = 1000):
     """The constant damping of a grid that walks longest (then cheapest) on ``seeds``,
-    under the same ``action_noise`` as the evaluation."""
+    under the same ``action_noise`` and horizon (``max_steps`` control steps) as the
+    evaluation."""
     env = AmputeeWalkEnv(**env_kwargs)
     lo, hi = env.damping_bounds
     values = np.geomspace(max(lo, 10.0), hi, grid)
     best = None
     for cf in values:
         for ce in values:
-            r = evaluate(env, fixed_damping_policy(cf, ce), seeds, action_noise=action_noise)
+            r = evaluate(env, fixed_damping_policy(cf, ce), seeds, max_steps=max_steps, action_noise=action_noise)
             key = (r["summary"]["steps_mean"], -r["summary"]["hydraulic_J_mean"])
             if best is None or key > best[0]:
                 best = (key, cf, ce, r)
@@ -147,39 +161,52 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--action-noise", type=float, default=0.0, metavar="SIGMA",
                     help="standard deviation of Gaussian noise added to every action, in the action's normalised "
                          "units [-1, 1] (0.1 = 6 N m of hip torque at a 60 N m limit); default 0")
+    ap.add_argument("--seconds", type=float, default=20.0, metavar="S",
+                    help="horizon of each episode in seconds of simulated time; default 20 (the issue's)")
     args = ap.parse_args(argv)
     if args.episodes < 1:
         raise SystemExit(f"--episodes {args.episodes}: give at least one episode")
     if not (np.isfinite(args.action_noise) and args.action_noise >= 0):
         raise SystemExit(f"--action-noise {args.action_noise}: give a finite standard deviation >= 0")
+    if not (np.isfinite(args.seconds) and args.seconds > 0):
+        raise SystemExit(f"--seconds {args.seconds}: give a positive horizon in seconds")
     seeds = list(range(SEED0, SEED0 + args.episodes))
     if args.target in BASELINES:
+        modes = {"passive": None, "pd_hip": "hip", "best_fixed_damping": "damping"}
+        kw = _env_kwargs(args.config, modes[args.target])
+        try:
+            n = horizon_steps(kw, args.seconds)
+        except ValueError as e:
+            raise SystemExit(f"--seconds: {e}") from None
         if args.target == "passive":
-            kw = _env_kwargs(args.config)
             policy, name = passive_policy, "passive"
         elif args.target == "pd_hip":
-            kw = _env_kwargs(args.config, "hip")
             policy = pd_hip_policy()
             name = policy.__name__
         else:
-            kw = _env_kwargs(args.config, "damping")
-            cf, ce, _ = best_fixed_damping(kw, seeds, action_noise=args.action_noise)
+            cf, ce, _ = best_fixed_damping(kw, seeds, action_noise=args.action_noise, max_steps=n)
             policy = fixed_damping_policy(cf, ce)
             name = policy.__name__
-        res = evaluate(AmputeeWalkEnv(**kw), policy, seeds, action_noise=args.action_noise)
+        res = evaluate(AmputeeWalkEnv(**kw), policy, seeds, max_steps=n, action_noise=args.action_noise)
         if args.rerun:
-            _record(kw, policy, seeds[0], args.rerun)
+            _record(kw, policy, seeds[0], args.rerun, n)
     else:
         run = Path(args.target)
         if not (run / "model.zip").exists():
             raise SystemExit(f"{run}: not a run directory (no model.zip) and not a baseline {BASELINES}")
         best = run / "best" / "best_model.zip"
         model_path = best if args.model == "best" and best.exists() else run / "model.zip"
-        res = evaluate_run(run, args.episodes, args.rerun, model_path=model_path, action_noise=args.action_noise)
+        try:
+            horizon_steps(_env_kwargs(run / "config.yaml"), args.seconds)
+        except ValueError as e:
+            raise SystemExit(f"--seconds: {e}") from None
+        res = evaluate_run(run, args.episodes, args.rerun, model_path=model_path, action_noise=args.action_noise,
+                           seconds=args.seconds)
         name = run.name if model_path.name == "model.zip" else f"{run.name} (best)"
     if args.action_noise > 0:
         name = f"{name}, noise {args.action_noise:g}"
     print(format_table({name: res}))
+    print(f"seeds {seeds[0]}-{seeds[-1]}, horizon {args.seconds:g} s per episode")
     if args.json:
         Path(args.json).write_text(json.dumps(res, indent=2))
     return 0
