@@ -69,3 +69,24 @@ def test_centre_of_mass_from_the_compiled_potential():
     M = 70.125
     r = np.array([-(V(1.0, 0.0) - base) / M, -(V(0.0, 1.0) - base) / M])
     assert np.allclose(centre_of_mass(sim, s), r, atol=1e-12)
+
+
+def test_momentum_budget_of_the_passive_gait():
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
+    from momentum_budget import budget
+
+    from amputee_gym.env import AmputeeWalkEnv
+
+    slope = math.radians(2.25)
+    env = AmputeeWalkEnv(model="amputee_walker", action_mode="hip", slope_deg=2.25)
+    b = budget(env, lambda obs, env: env.nominal_action(), seed=1000, skip_s=2.0, max_steps=400)
+    assert not b["fell"]
+    # downhill, gravity pulls the walker forward about its stance foot on average
+    assert b["Mg"] < 0
+    # the tilt's moment is -M g sin(slope) times the mean height of the centre of mass
+    # above the stance foot, which lies between half a leg and the hip (0.859 m)
+    height = -b["tilt"] / (env.total_mass * env.model.gravity * math.sin(slope))
+    assert 0.5 * 0.859 < height < 0.859, height
