@@ -1,0 +1,48 @@
+# Stage 3 of the slope continuation (scripts/hip_slope_continuation.sh): stage 2's
+# policy fine-tuned on slopes [0.5, 1.5] degrees, evaluated at the lowest.
+# Result (evaluation at 0.5: 0.577 m/s, CoT 0.063).
+name: hip_slope_continuation_3
+env:
+  model: amputee_walker
+  action_mode: hip
+  slope_deg:
+  - 0.5
+  - 1.5
+  control_dt: 0.02
+  forward_reward_weight: 3.0
+  energy_cost_weight: 0.5
+  alive_bonus: 0.5
+  max_hip_torque: 60.0
+  reset_noise_scale: 0.002
+max_episode_steps: 1000
+n_envs: 8
+envs_per_worker: 4
+pin_workers: true
+seed: 0
+total_timesteps: 250000
+normalize:
+  norm_obs: true
+  norm_reward: true
+  clip_obs: 10.0
+  gamma: 0.99
+ppo:
+  n_steps: 256
+  batch_size: 128
+  n_epochs: 10
+  gamma: 0.99
+  gae_lambda: 0.95
+  learning_rate: 0.0003
+  clip_range: 0.2
+  ent_coef: 0.0
+  policy_kwargs:
+    net_arch:
+    - 64
+    - 64
+    log_std_init: -2.5
+eval:
+  freq_steps: 50000
+  episodes: 5
+checkpoint:
+  freq_steps: 50000
+eval_env:
+  slope_deg: 0.5
