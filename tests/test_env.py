@@ -169,6 +169,39 @@ def test_rgb_array_render():
     assert len(np.unique(img.reshape(-1, 3), axis=0)) > 3  # not blank
 
 
+def test_impact_term_charges_carnots_energy_loss_of_each_heel_strike():
+    # independent of the simulator's own T- - T+: a plastic impact loses the kinetic energy
+    # of the velocity jump (Carnot's theorem), 1/2 (Phi dz)^T diag(m) (Phi dz) in absolute
+    # coordinates, with the pre- and post-impact velocities caught at the impact
+    w = 2.0
+    env = AmputeeWalkEnv(slope_deg=2.25, reset_noise_scale=0.0, impact_loss_weight=w)
+    env.reset(seed=0)
+    sim, cs = env.sim, env.cs
+    caught = []
+    impact = sim._impact
+
+    def spy(s, new_active):
+        z, zd_minus, p = s.z.copy(), s.zd.copy(), s.p.copy()
+        out = impact(s, new_active)
+        dq = cs.phi_jacobian(z, p) @ (out.zd - zd_minus)
+        caught.append(0.5 * float(dq @ (cs.masses * dq)))
+        return out
+
+    sim._impact = spy
+    weight = env.total_mass * env.model.gravity
+    paid, expected = [], []
+    for _ in range(120):
+        n = len(caught)
+        _, _, term, _, info = env.step(np.zeros(1, dtype=np.float32))
+        assert not term
+        paid.append(info["reward_terms"]["impact"])
+        expected.append(-w * sum(caught[n:]) / (weight * env.control_dt))
+    assert sum(1 for e in expected if e < 0) >= 2  # at least two heel strikes seen
+    np.testing.assert_allclose(paid, expected, rtol=1e-6, atol=1e-12)
+    with pytest.raises(ValueError, match="impact_loss_weight=-1"):
+        AmputeeWalkEnv(impact_loss_weight=-1.0)
+
+
 def test_step_length_term_pays_the_square_of_the_geometric_step_length():
     # independent of the env's bookkeeping: the step length is read off the two feet's
     # positions in the simulator's state just after each heel strike

@@ -82,6 +82,11 @@ class AmputeeWalkEnv(gym.Env):
       ``w_step · L̄ ·`` distance, so at one speed it favours fewer, longer steps: shaping
       against the short shuffling steps (0.23 m) that PPO policies on level ground
       otherwise settle into. A term linear in ``L`` would only repeat ``w_forward · v``.
+    - optionally ``− w_impact · ΔT_impact / (m g Δ)`` on a step with heel strikes,
+      ``ΔT_impact`` [J] being the kinetic energy the strikes took
+      (``impact_loss_weight``, default 0: off), in m/s like the energy term. What each
+      strike loses, the walker must earn back (``scripts/momentum_budget.py``); this
+      term asks for gentler strikes directly.
 
     Weights are constructor arguments; every term is in ``info["reward_terms"]``.
 
@@ -111,7 +116,7 @@ class AmputeeWalkEnv(gym.Env):
     ``model`` (name or path), ``action_mode``, ``slope_deg`` (a number, or a
     ``(low, high)`` range sampled per episode), ``control_dt`` [s], ``sim_dt`` [s],
     ``forward_reward_weight``, ``energy_cost_weight``, ``alive_bonus``,
-    ``step_length_reward_weight`` [1/m²], ``max_hip_torque`` [N·m],
+    ``step_length_reward_weight`` [1/m²], ``impact_loss_weight``, ``max_hip_torque`` [N·m],
     ``damping_bounds`` [N·s/m], ``reset_noise_scale``
     (uniform noise on angles [rad] and rates [rad/s] of the start state; the passive
     cycle survives 0.003, half its episodes fall at 0.005),
@@ -137,7 +142,8 @@ class AmputeeWalkEnv(gym.Env):
                  randomize: dict[str, float] | None = None, fall_height: float = 0.6,
                  max_knee_flexion: float = math.radians(100.0), render_mode: str | None = None,
                  formulation: str = "reduced", solver: dict[str, Any] | None = None,
-                 step_length_reward_weight: float = 0.0, blas_threads: int | None = 1):
+                 step_length_reward_weight: float = 0.0, blas_threads: int | None = 1,
+                 impact_loss_weight: float = 0.0):
         self._kwargs = dict(model=model, action_mode=action_mode, slope_deg=slope_deg, control_dt=control_dt,
                             sim_dt=sim_dt, forward_reward_weight=forward_reward_weight,
                             energy_cost_weight=energy_cost_weight, alive_bonus=alive_bonus,
@@ -145,7 +151,7 @@ class AmputeeWalkEnv(gym.Env):
                             reset_noise_scale=reset_noise_scale, randomize=randomize, fall_height=fall_height,
                             max_knee_flexion=max_knee_flexion, render_mode=render_mode, formulation=formulation,
                             solver=solver, step_length_reward_weight=step_length_reward_weight,
-                            blas_threads=blas_threads)
+                            blas_threads=blas_threads, impact_loss_weight=impact_loss_weight)
         if action_mode not in ACTION_MODES:
             raise ValueError(f"action_mode={action_mode!r}; valid: {ACTION_MODES}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -180,6 +186,9 @@ class AmputeeWalkEnv(gym.Env):
         if not (math.isfinite(step_length_reward_weight) and step_length_reward_weight >= 0):
             raise ValueError(f"step_length_reward_weight={step_length_reward_weight} (1/m^2) must be finite and >= 0")
         self.w_step = float(step_length_reward_weight)
+        if not (math.isfinite(impact_loss_weight) and impact_loss_weight >= 0):
+            raise ValueError(f"impact_loss_weight={impact_loss_weight} must be finite and >= 0")
+        self.w_impact = float(impact_loss_weight)
         self.damping_bounds = (float(lo), float(hi))
         self.reset_noise_scale = float(reset_noise_scale)
         self.randomize = dict(randomize or {})
@@ -417,9 +426,11 @@ class AmputeeWalkEnv(gym.Env):
         ev_new = sim.events[self._events_seen:]
         self._events_seen = len(sim.events)
         step_lengths = []
+        impact_J = 0.0
         for ev in ev_new:
             if ev.kind == "heel_strike":
                 self.heel_strikes += 1
+                impact_J += float(ev.data.get("impact_energy_loss_J", 0.0))
                 self.t_heel = ev.t
                 x_new = float(ev.data["x"])
                 if math.isfinite(self._stance_x):
@@ -437,6 +448,8 @@ class AmputeeWalkEnv(gym.Env):
                  "alive": self.w_alive}
         if self.w_step:
             terms["step_length"] = self.w_step * float(sum(min(max(L, 0.0), self._leg_length) ** 2 for L in step_lengths))
+        if self.w_impact:
+            terms["impact"] = -self.w_impact * impact_J / (weight * dt)
         reward = float(sum(terms.values()))
         self.distance += x1 - x0
         self.energy_spent += (pos_work + hyd)
