@@ -30,7 +30,6 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "train"))
 
 import numpy as np  # noqa: E402
-import yaml  # noqa: E402
 
 from amputee_gym.env import AmputeeWalkEnv  # noqa: E402
 from amputee_gym.evaluation import passive_policy  # noqa: E402
@@ -47,20 +46,12 @@ def _target(spec: str):
     run = Path(name)
     if not (run / "config.yaml").exists():
         raise SystemExit(f"{spec}: not a run directory (no config.yaml) and not passive@SLOPE")
-    import evaluate as ev
+    from evaluate import run_policy
 
-    kw = ev._env_kwargs(run / "config.yaml")
+    best = run / "best" / "best_model.zip"
+    kw, policy = run_policy(run, best if best.exists() else None)
     if slope:
         kw["slope_deg"] = float(slope)
-    best = run / "best" / "best_model.zip"
-    policy = ev.sb3_policy(run, best if best.exists() else None)
-    cfg = yaml.safe_load((run / "config.yaml").read_text())
-    if str(cfg.get("decision", "control")).startswith("heel_strike"):
-        from amputee_gym.env.step_decisions import hold_until_heel_strike
-
-        policy = hold_until_heel_strike(policy)
-    if cfg.get("controller") == "hip_swing":
-        policy = ev._through_swing_controller(policy)
     return spec, kw, policy
 
 
@@ -70,7 +61,7 @@ def budget(env: AmputeeWalkEnv, policy, seed: int, skip_s: float = 4.0, max_step
     obs, _ = env.reset(seed=seed)
     sim, cs = env.sim, env.cs
     feet = {f.name: f.node for f in env.model.feet}
-    ix, iy = cs.param("gravity.x"), cs.param("gravity.y")
+    ix = cs.param("gravity.x")
     Mg, tilt, lead, strikes = [], [], [], []
     fell = False
     for _ in range(max_steps):

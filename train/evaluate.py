@@ -107,10 +107,9 @@ def horizon_steps(env_kwargs: dict, seconds: float) -> int:
     return int(round(seconds / dt))
 
 
-def evaluate_run(run_dir: Path, episodes: int = 20, rerun: str | None = None, model_path: Path | None = None,
-                 action_noise: float = 0.0, seconds: float = 20.0) -> dict:
-    """A run's policy (as it was composed in training) on seeds 1000, 1001, …, for
-    ``seconds`` [s] per episode."""
+def run_policy(run_dir: Path, model_path: Path | None = None):
+    """``(env_kwargs, policy)`` of a run: its evaluation env and its policy composed as in
+    training (held from heel strike to heel strike, through the swing controller)."""
     run_dir = Path(run_dir)
     env_kwargs = _env_kwargs(run_dir / "config.yaml")
     policy = sb3_policy(run_dir, model_path)
@@ -121,6 +120,14 @@ def evaluate_run(run_dir: Path, episodes: int = 20, rerun: str | None = None, mo
         policy = hold_until_heel_strike(policy)  # as HeelStrikeDecisions held it in training
     if cfg.get("controller") == "hip_swing":
         policy = _through_swing_controller(policy)
+    return env_kwargs, policy
+
+
+def evaluate_run(run_dir: Path, episodes: int = 20, rerun: str | None = None, model_path: Path | None = None,
+                 action_noise: float = 0.0, seconds: float = 20.0) -> dict:
+    """A run's policy (as it was composed in training) on seeds 1000, 1001, …, for
+    ``seconds`` [s] per episode."""
+    env_kwargs, policy = run_policy(run_dir, model_path)
     env = AmputeeWalkEnv(**env_kwargs)
     n = horizon_steps(env_kwargs, seconds)
     res = evaluate(env, policy, list(range(SEED0, SEED0 + episodes)), max_steps=n, action_noise=action_noise)
