@@ -5,6 +5,10 @@
 # angular momentum per strike as the other gaits (0.89 against 1.55-2.42 x M v^2 L/2l),
 # and hip_damping_strides, fine-tuned from it for speed, lost that. An attempt at
 # 0.8 m/s by keeping the strikes gentle while the speed rises.
+# Result (1M steps, 905 s; 20 seeds): no falls, 0.497 m/s, CoT 0.058 (half of
+# hip_damping_strides' 0.112), strikes losing 0.49 x M v^2 L/2l, but the centre of mass
+# leads the stance foot by only 1.7 mm: gentler strikes, and no faster. With
+# --action-noise 0.1 it falls in 95 % of episodes.
 name: hip_damping_gentle
 env:
   model: amputee_walker
