@@ -202,6 +202,33 @@ def test_impact_term_charges_carnots_energy_loss_of_each_heel_strike():
         AmputeeWalkEnv(impact_loss_weight=-1.0)
 
 
+def test_lead_term_pays_the_centre_of_mass_lead_over_the_stance_foot():
+    # on level ground -M_g/(m g) is x_G - x_foot; the centre of mass is checked against
+    # the compiled potential in tests/test_momentum.py
+    from amputee_gym.walkers.momentum import centre_of_mass
+
+    w = 3.0
+    env = AmputeeWalkEnv(action_mode="hip", slope_deg=0.0, reset_noise_scale=0.0, lead_reward_weight=w)
+    env.reset(seed=0)
+    sim, cs = env.sim, env.cs
+    seen = 0
+    for k in range(60):
+        _, _, term, _, info = env.step(np.array([0.3 * np.sin(k / 5)], dtype=np.float32))
+        s = sim.state
+        pinned = [f for f in env.model.feet if f.name in s.active]
+        if len(pinned) == 1:
+            x_foot = cs.positions(s.z, s.p)[cs.index(pinned[0].node, "x")]
+            assert abs(info["reward_terms"]["lead"] - w * (centre_of_mass(sim, s)[0] - x_foot)) < 1e-12
+            seen += 1
+        else:
+            assert info["reward_terms"]["lead"] == 0.0
+        if term:
+            break
+    assert seen >= 20
+    with pytest.raises(ValueError, match="lead_reward_weight=-1"):
+        AmputeeWalkEnv(lead_reward_weight=-1.0)
+
+
 def test_step_length_term_pays_the_square_of_the_geometric_step_length():
     # independent of the env's bookkeeping: the step length is read off the two feet's
     # positions in the simulator's state just after each heel strike

@@ -17,6 +17,7 @@ from ..solver.hht import Settings, SolverError, active_rows
 from ..solver.simulator import Simulator
 from ..solver.start import correct_positions, project_velocities
 from ..solver.state import State
+from ..walkers.momentum import angular_momentum
 
 ACTION_MODES = ("hip", "damping", "hip+damping")
 
@@ -87,6 +88,12 @@ class AmputeeWalkEnv(gym.Env):
       (``impact_loss_weight``, default 0: off), in m/s like the energy term. What each
       strike loses, the walker must earn back (``scripts/momentum_budget.py``); this
       term asks for gentler strikes directly.
+    - optionally ``+ w_lead · (−M_g / (m g))`` in single stance, ``M_g`` [N·m] being
+      gravity's moment about the stance foot at the end of the control step
+      (``lead_reward_weight`` [1/s], default 0: off). On level ground ``−M_g/(m g)`` is
+      the centre of mass's lead over the stance foot [m]; in a steady gait its mean pays
+      the strikes' angular-momentum loss, so it is the quantity a faster gait needs more
+      of (``scripts/momentum_budget.py``).
 
     Weights are constructor arguments; every term is in ``info["reward_terms"]``.
 
@@ -116,7 +123,7 @@ class AmputeeWalkEnv(gym.Env):
     ``model`` (name or path), ``action_mode``, ``slope_deg`` (a number, or a
     ``(low, high)`` range sampled per episode), ``control_dt`` [s], ``sim_dt`` [s],
     ``forward_reward_weight``, ``energy_cost_weight``, ``alive_bonus``,
-    ``step_length_reward_weight`` [1/m²], ``impact_loss_weight``, ``max_hip_torque`` [N·m],
+    ``step_length_reward_weight`` [1/m²], ``impact_loss_weight``, ``lead_reward_weight`` [1/s], ``max_hip_torque`` [N·m],
     ``damping_bounds`` [N·s/m], ``reset_noise_scale``
     (uniform noise on angles [rad] and rates [rad/s] of the start state; the passive
     cycle survives 0.003, half its episodes fall at 0.005),
@@ -143,7 +150,7 @@ class AmputeeWalkEnv(gym.Env):
                  max_knee_flexion: float = math.radians(100.0), render_mode: str | None = None,
                  formulation: str = "reduced", solver: dict[str, Any] | None = None,
                  step_length_reward_weight: float = 0.0, blas_threads: int | None = 1,
-                 impact_loss_weight: float = 0.0):
+                 impact_loss_weight: float = 0.0, lead_reward_weight: float = 0.0):
         self._kwargs = dict(model=model, action_mode=action_mode, slope_deg=slope_deg, control_dt=control_dt,
                             sim_dt=sim_dt, forward_reward_weight=forward_reward_weight,
                             energy_cost_weight=energy_cost_weight, alive_bonus=alive_bonus,
@@ -151,7 +158,8 @@ class AmputeeWalkEnv(gym.Env):
                             reset_noise_scale=reset_noise_scale, randomize=randomize, fall_height=fall_height,
                             max_knee_flexion=max_knee_flexion, render_mode=render_mode, formulation=formulation,
                             solver=solver, step_length_reward_weight=step_length_reward_weight,
-                            blas_threads=blas_threads, impact_loss_weight=impact_loss_weight)
+                            blas_threads=blas_threads, impact_loss_weight=impact_loss_weight,
+                            lead_reward_weight=lead_reward_weight)
         if action_mode not in ACTION_MODES:
             raise ValueError(f"action_mode={action_mode!r}; valid: {ACTION_MODES}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -189,6 +197,9 @@ class AmputeeWalkEnv(gym.Env):
         if not (math.isfinite(impact_loss_weight) and impact_loss_weight >= 0):
             raise ValueError(f"impact_loss_weight={impact_loss_weight} must be finite and >= 0")
         self.w_impact = float(impact_loss_weight)
+        if not (math.isfinite(lead_reward_weight) and lead_reward_weight >= 0):
+            raise ValueError(f"lead_reward_weight={lead_reward_weight} (1/s) must be finite and >= 0")
+        self.w_lead = float(lead_reward_weight)
         self.damping_bounds = (float(lo), float(hi))
         self.reset_noise_scale = float(reset_noise_scale)
         self.randomize = dict(randomize or {})
@@ -358,6 +369,17 @@ class AmputeeWalkEnv(gym.Env):
             s._aux = aux
         return aux["q"], aux["qd"]
 
+    def _lead(self) -> float:
+        """−M_g/(m g) [m] about the single stance foot (0 in double support or flight)."""
+        s = self.sim.state
+        pinned = [f for f in self._feet if f.name in s.active]
+        if len(pinned) != 1:
+            return 0.0
+        q, _ = self._q_qd()
+        i = self.cs.index(pinned[0].node, "x")
+        _, Mg = angular_momentum(self.sim, s, (float(q[i]), float(q[i + 1])))
+        return -Mg / (self.total_mass * self.model.gravity)
+
     def _hip_xy(self) -> np.ndarray:
         q, _ = self._q_qd()
         i = self._hip_x
@@ -450,6 +472,8 @@ class AmputeeWalkEnv(gym.Env):
             terms["step_length"] = self.w_step * float(sum(min(max(L, 0.0), self._leg_length) ** 2 for L in step_lengths))
         if self.w_impact:
             terms["impact"] = -self.w_impact * impact_J / (weight * dt)
+        if self.w_lead:
+            terms["lead"] = self.w_lead * self._lead()
         reward = float(sum(terms.values()))
         self.distance += x1 - x0
         self.energy_spent += (pos_work + hyd)
