@@ -3,6 +3,8 @@
 # hip_damping_gentle's strikes lose 0.49 x M v^2 L/2l of angular momentum (the other
 # gaits 0.89-2.42), so at that loss 0.8 m/s would need a centre-of-mass lead of ~7 mm
 # (scripts/momentum_budget.py), less than hip_damping_strides holds (8.6 mm).
+# Result (1M steps, 874 s; 20 seeds): 10 % falls, 0.532 m/s, CoT 0.080: hip_damping_strides'
+# speed at 70 % of its cost, with strikes at 0.78 x and a lead of 3.4 mm.
 name: hip_damping_gentle_fast
 env:
   model: amputee_walker
