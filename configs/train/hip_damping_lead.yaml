@@ -4,6 +4,9 @@
 # strikes are gentle enough (0.49 x M v^2 L/2l) that 0.8 m/s would need ~7 mm of lead
 # (scripts/momentum_budget.py), but it leads by 1.7 mm; hip_damping_strides leads by
 # 8.6 mm with harder strikes. This asks for both.
+# Result (1M steps, 936 s; 20 seeds): no falls, 0.516 m/s, CoT 0.082. The lead rose to
+# 8.5 mm as paid for, and the strikes got harder with it (2.09 x, from 0.49 x): the
+# speed did not change. Lead and strike loss move together.
 name: hip_damping_lead
 env:
   model: amputee_walker
