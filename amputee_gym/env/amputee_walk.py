@@ -375,9 +375,9 @@ class AmputeeWalkEnv(gym.Env):
         pinned = [f for f in self._feet if f.name in s.active]
         if len(pinned) != 1:
             return 0.0
-        q, _ = self._q_qd()
+        q, qd = self._q_qd()  # the step's own aux: no second evaluation
         i = self.cs.index(pinned[0].node, "x")
-        _, Mg = angular_momentum(self.sim, s, (float(q[i]), float(q[i + 1])))
+        _, Mg = angular_momentum(self.sim, s, (float(q[i]), float(q[i + 1])), q, qd)
         return -Mg / (self.total_mass * self.model.gravity)
 
     def _hip_xy(self) -> np.ndarray:

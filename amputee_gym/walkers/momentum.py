@@ -43,14 +43,17 @@ def _bodies(sim: Simulator, state: State) -> list[tuple[str, float, float]]:
     return out
 
 
-def angular_momentum(sim: Simulator, state: State, point: tuple[float, float] | str) -> tuple[float, float]:
+def angular_momentum(sim: Simulator, state: State, point: tuple[float, float] | str,
+                     q: np.ndarray | None = None, qd: np.ndarray | None = None) -> tuple[float, float]:
     """``(H, M_g)``: the walker's angular momentum [kg m^2/s] about ``point`` and gravity's
     moment [N m] about it, z components. ``point`` is ``(x, y)`` [m] in the slope frame
     or a node name (its position at ``state``; the point is fixed in space, so for a
-    moving node H is about where the node is, not a moving reference)."""
+    moving node H is about where the node is, not a moving reference). ``q``, ``qd``:
+    the state's absolute coordinates and rates, where the caller has them already."""
     cs = sim.cs
-    aux = cs.aux(state.z, state.zd, state.p)
-    q, qd = aux["q"], aux["qd"]
+    if q is None or qd is None:
+        aux = cs.aux(state.z, state.zd, state.p)
+        q, qd = aux["q"], aux["qd"]
     if isinstance(point, str):
         xc, yc = float(q[cs.index(point, "x")]), float(q[cs.index(point, "y")])
     else:
