@@ -267,3 +267,33 @@ def test_event_estimate_is_exact_for_a_cubic_event_function():
     assert _hermite_root(lo, hi, g(lo), dg(lo), g(hi), dg(hi)) == pytest.approx(0.2 ** (1 / 3), abs=1e-12)
     # a root at the bracket's end is found too
     assert _hermite_root(0.0, 0.3, f(0.0), df(0.0), f(0.3), df(0.3)) == pytest.approx(0.3, abs=1e-12)
+
+
+def _bounce(locate_release, dt, K=1000.0):
+    """No gravity: the shank swings at 1 rad/s into an undamped penalty stop, a linear
+    spring on H, so it stays in contact for half a period π √(J/K) and leaves at 1 rad/s."""
+    sim = Simulator(knee_model("penalty", K=K, C=0.0, gap_deg=1.0),
+                    Settings(dt=dt, alpha=0.0, locate_release=locate_release))
+    s = sim.reset()
+    p = s.p.copy()
+    p[sim.cs.param("gravity.x")] = p[sim.cs.param("gravity.y")] = 0.0
+    sim.reset(sim.make_state(s.z, np.array([1.0]), p, s.active))
+    sim.run(0.15, record=False)
+    on = next(e for e in sim.events if e.kind == "knee_stop_on")
+    off = next(e for e in sim.events if e.kind == "knee_stop_off")
+    return off.t - on.t, float(sim.state.zd[0]), off.data["released_energy_J"]
+
+
+def test_located_release_ends_the_contact_at_half_a_period():
+    K, J = 1000.0, 1.0 / 12 + 0.25  # shank about the knee [kg m²]
+    half_period = math.pi * math.sqrt(J / K)  # 57.4 ms
+    errors = []
+    for dt in (2e-3, 1e-3):
+        t_c, w_out, released = _bounce(True, dt, K)
+        errors.append(abs(t_c - half_period))
+        assert w_out == pytest.approx(-1.0, abs=1e-6)  # an elastic bounce
+        assert released < 1e-12  # the spring is open where it is released
+    assert errors[0] < 1e-4 and errors[0] / errors[1] > 3.0, errors  # O(dt²), as the integrator
+    # the source's scheme releases on the step grid: an error of up to a step
+    t_c, _, released = _bounce(False, 2e-3, K)
+    assert abs(t_c - half_period) > 10 * errors[0] and released > 0

@@ -59,6 +59,12 @@ class Settings:
     max_cuts: int = 8
     event_tol: float = 1e-10  # |H| at a located event [m, rad]
     event_iter: int = 12
+    # penalty release (4.17): False, the source's scheme, re-solves the whole step in
+    # which the stop opens with the constraint off, so the release falls on the step
+    # grid (its time is quantised to dt, and the Poincaré map jumps where it moves by a
+    # step); True locates the crossing H = 0 inside the step as activations are located,
+    # and releases there (with no spring energy left to book)
+    locate_release: bool = False
     formulation: str = "reduced"
     # "full": the Newton matrix factorised at every iteration; "simplified": factorised
     # at a step's first iteration and again only when a correction is not 4x smaller

@@ -458,6 +458,8 @@ class Simulator:
                 continue
             if u.method == "penalty":
                 H0, H1 = float(a0["H"][k]), float(a1["H"][k])
+                if self.settings.locate_release and self._violation(a0, k) > 0 >= self._violation(a1, k):
+                    return self._release_located(s, h, k, a0, a1)
                 if H0 * H1 < 0 or self._violation(a1, k) <= 0:
                     # (4.17): re-solve the step with the constraint off
                     off = s.copy()
@@ -496,6 +498,23 @@ class Simulator:
                 self.events.append(Event(s2.t, "lift_off", foot.name, {"normal_force_N": float(-s1.lam[i_y])}))
                 return self._reconsistent(s2)
         return s1
+
+    def _release_located(self, s: State, h: float, k: int, a0: dict, a1: dict) -> State:
+        """Release penalty unilateral k where its violation reaches zero inside the step
+        (``Settings.locate_release``); the step's rest is then taken with it off."""
+        u = self._uni[k]
+        sg = self._uni[k].sign
+        # f = −violation: negative while the stop is closed, zero where it opens
+        fn = lambda a: (sg * float(a["H"][k]), sg * float(a["Hd"][k]))  # noqa: E731
+        s_e, _ = self._locate(s, h, fn, fn(a0), fn(a1))
+        H_e = float(s_e._aux["H"][k])  # type: ignore[attr-defined]
+        off = s_e.copy()
+        off.active = s_e.active - {u.name}
+        off.p[self.cs.param(f"{u.name}.active")] = 0.0
+        released = 0.5 * u.K * H_e ** 2  # ≈ 0: the spring is open where it is released
+        off.energy.penalty_release += released
+        self.events.append(Event(off.t, "knee_stop_off", u.name, {"released_energy_J": released}))
+        return self._reconsistent(off)
 
     def _reconsistent(self, s: State) -> State:
         """Recompute q̈ and λ for a new active set (the velocities are kept)."""
