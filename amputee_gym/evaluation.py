@@ -120,6 +120,9 @@ def run_episode(env: AmputeeWalkEnv, policy: Policy, seed: int, max_steps: int =
         "speed_m_s": d / t if t > 0 else 0.0,
         "cot_mech": env.positive_work / (weight * d) if d > 1e-6 else float("nan"),
         "hydraulic_J": env.hydraulic_work, "heel_strikes": len(strikes),
+        # a swing foot below the ground that is not a heel strike: the simulator counts it
+        # and lets it pass (SPEC §7), so a gait can rely on it; per walking step
+        "scuffs": env.sim.scuffs, "scuffs_per_step": env.sim.scuffs / max(len(strikes), 1),
         "step_time_asymmetry_pct": symmetry_index(mean(times["sound"]), mean(times["prosthetic"]))
         if times["sound"] and times["prosthetic"] else float("nan"),
         "termination": info.get("termination"),
@@ -138,6 +141,7 @@ def evaluate(env: AmputeeWalkEnv, policy: Policy, seeds: list[int], max_steps: i
         "speed_m_s_mean": float(np.mean([e["speed_m_s"] for e in eps])),
         "cot_mech_mean": float(np.mean(finite("cot_mech"))) if finite("cot_mech") else float("nan"),
         "hydraulic_J_mean": float(np.mean([e["hydraulic_J"] for e in eps])),
+        "scuffs_per_step_mean": float(np.mean([e["scuffs_per_step"] for e in eps])),
         "step_time_asymmetry_pct_mean": float(np.mean(finite("step_time_asymmetry_pct")))
         if finite("step_time_asymmetry_pct") else float("nan"),
     }
@@ -147,11 +151,11 @@ def evaluate(env: AmputeeWalkEnv, policy: Policy, seeds: list[int], max_steps: i
 def format_table(rows: dict[str, dict[str, Any]]) -> str:
     """The evaluation table, one row per controller."""
     head = f"{'controller':34s} {'fall %':>7} {'steps':>7} {'dist [m]':>9} {'speed':>7} {'CoT mech':>9} " \
-           f"{'hydr [J]':>9} {'t-asym %':>9}"
+           f"{'hydr [J]':>9} {'t-asym %':>9} {'scuff/st':>9}"
     lines = [head, "-" * len(head)]
     for name, r in rows.items():
         s = r["summary"]
         lines.append(f"{name[:34]:34s} {100 * s['fall_rate']:7.1f} {s['steps_mean']:7.1f} {s['distance_m_mean']:9.2f} "
                      f"{s['speed_m_s_mean']:7.3f} {s['cot_mech_mean']:9.4f} {s['hydraulic_J_mean']:9.2f} "
-                     f"{s['step_time_asymmetry_pct_mean']:9.2f}")
+                     f"{s['step_time_asymmetry_pct_mean']:9.2f} {s.get('scuffs_per_step_mean', float('nan')):9.2f}")
     return "\n".join(lines)
