@@ -1,5 +1,5 @@
-"""Walkers stage: passive gait, gait measures, limit cycles and Floquet multipliers, and
-the angular-momentum budget about a stance foot."""
+"""Walkers stage: passive gait, gait measures, limit cycles and Floquet multipliers, the
+angular-momentum budget about a stance foot, and powered periodic gaits."""
 
 from .gait import (
     GaitError,
@@ -12,6 +12,8 @@ from .gait import (
     walk,
 )
 from .momentum import angular_momentum, centre_of_mass
+from .powered import HipProfile, PeriodicGaitProblem, PoweredGait, continue_gaits, load_gait, powered_stride
 
-__all__ = ["GaitError", "LimitCycle", "PoincareMap", "angular_momentum", "centre_of_mass", "find_limit_cycle",
-           "gait_summary", "limit_cycle_summary", "section_state", "walk"]
+__all__ = ["GaitError", "HipProfile", "LimitCycle", "PeriodicGaitProblem", "PoincareMap", "PoweredGait",
+           "angular_momentum", "centre_of_mass", "continue_gaits", "find_limit_cycle", "gait_summary",
+           "limit_cycle_summary", "load_gait", "powered_stride", "section_state", "walk"]
