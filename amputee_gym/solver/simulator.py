@@ -503,7 +503,7 @@ class Simulator:
         """Release penalty unilateral k where its violation reaches zero inside the step
         (``Settings.locate_release``); the step's rest is then taken with it off."""
         u = self._uni[k]
-        sg = self._uni[k].sign
+        sg = u.sign
         # f = −violation: negative while the stop is closed, zero where it opens
         fn = lambda a: (sg * float(a["H"][k]), sg * float(a["Hd"][k]))  # noqa: E731
         s_e, _ = self._locate(s, h, fn, fn(a0), fn(a1))

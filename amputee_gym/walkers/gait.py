@@ -66,6 +66,14 @@ class WalkResult:
     trajectory: dict[str, np.ndarray] = field(default_factory=dict)
 
 
+def with_slope(sim: Simulator, state: State, slope: float) -> State:
+    """``state`` with gravity tilted for ``slope`` [rad]."""
+    p = state.p.copy()
+    gx, gy = sim.model.gravity_vector(slope)
+    p[sim.cs.param("gravity.x")], p[sim.cs.param("gravity.y")] = gx, gy
+    return sim.make_state(state.z, state.zd, p, state.active, state.t)
+
+
 def leg_label(sim: Simulator, foot: str) -> str:
     return sim.model.legs.get(foot, foot)
 

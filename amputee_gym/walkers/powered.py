@@ -61,7 +61,7 @@ import numpy as np
 
 from ..solver.simulator import Simulator
 from ..solver.state import State
-from .gait import GaitError, PoincareMap, walk
+from .gait import GaitError, PoincareMap, walk, with_slope
 
 #: the optimisation's constraints (see the module docstring)
 KNEE_MARGIN_S = 0.02
@@ -257,14 +257,6 @@ def load_gait(sim: Simulator, path: str | Path) -> tuple[State, HipProfile, dict
         raise ValueError(f"{path}: the gait's state has {z.size} coordinates and {p.size} parameters; "
                          f"model {sim.model.name!r} has {sim.cs.n} and {sim.cs.param_defaults.size}")
     return sim.make_state(z, zd, p, frozenset(st["active"])), HipProfile.from_json(d["profile"]), d
-
-
-def with_slope(sim: Simulator, state: State, slope: float) -> State:
-    """``state`` with gravity tilted for ``slope`` [rad]."""
-    p = state.p.copy()
-    gx, gy = sim.model.gravity_vector(slope)
-    p[sim.cs.param("gravity.x")], p[sim.cs.param("gravity.y")] = gx, gy
-    return sim.make_state(state.z, state.zd, p, state.active, state.t)
 
 
 class PeriodicGaitProblem:

@@ -15,15 +15,7 @@ from typing import Any, Callable
 import numpy as np
 
 from ..solver.simulator import Simulator
-from .gait import GaitError, PoincareMap, find_limit_cycle, limit_cycle_summary, walk
-
-
-def _with_slope(sim: Simulator, state, slope: float):
-    p = state.p.copy()
-    gx, gy = sim.model.gravity_vector(slope)
-    p[sim.cs.param("gravity.x")] = gx
-    p[sim.cs.param("gravity.y")] = gy
-    return sim.make_state(state.z, state.zd, p, state.active, state.t)
+from .gait import GaitError, PoincareMap, find_limit_cycle, limit_cycle_summary, walk, with_slope
 
 
 def attractor_step_lengths(sim: Simulator, state, n_transient: int = 30, n_keep: int = 16) -> list[float]:
@@ -48,7 +40,7 @@ def slope_sweep(sim: Simulator, start_deg: float, stop_deg: float, n: int, png: 
         slope = math.radians(deg)
         sim.model.slope = slope
         if seed is not None:
-            seed = _with_slope(sim, seed, slope)
+            seed = with_slope(sim, seed, slope)
         try:
             if seed is None:
                 sim.reset(slope=slope)
