@@ -16,7 +16,7 @@ episode's seed, so a table is reproducible.
 from __future__ import annotations
 
 import math
-from typing import Any, Callable
+from typing import TYPE_CHECKING, Any, Callable
 
 import numpy as np
 
@@ -24,6 +24,9 @@ from .env.amputee_walk import AmputeeWalkEnv
 from .walkers.gait import symmetry_index
 
 Policy = Callable[[np.ndarray, AmputeeWalkEnv], np.ndarray]
+
+if TYPE_CHECKING:
+    from .walkers.powered import HipProfile
 
 
 def passive_policy(obs: np.ndarray, env: AmputeeWalkEnv) -> np.ndarray:
@@ -66,6 +69,41 @@ def pd_hip_policy(target: float = 0.45, kp: float = 120.0, kd: float = 12.0) -> 
     return policy
 
 
+def powered_gait_policy(profile: "HipProfile", name: str = "powered_gait") -> Policy:
+    """A periodic powered gait's hip torque played open loop (no feedback): at each
+    control step, ``profile``'s swing torque [N·m] at the control interval's midpoint,
+    timed from the last heel strike, for the foot now in stance; damping nominal. The
+    profiles come from :mod:`amputee_gym.walkers.powered` (``configs/gaits/``)."""
+    from .walkers.powered import swing_plus
+
+    seen: dict = {"env": None}
+
+    def policy(obs: np.ndarray, env: AmputeeWalkEnv) -> np.ndarray:
+        if seen["env"] is not env:
+            if "hip" not in env.action_mode:
+                raise ValueError(f"a powered gait needs the hip torque; the env's action_mode is "
+                                 f"{env.action_mode!r} (valid: 'hip', 'hip+damping')")
+            seen["env"] = env
+            seen["plus"] = swing_plus(env.sim)
+            seen["other"] = {a: b for a in env.foot_names for b in env.foot_names if a != b}
+            missing = set(profile.coeffs) ^ set(env.foot_names)
+            if missing:
+                raise ValueError(f"the gait's profile is for feet {sorted(profile.coeffs)}; the env's model "
+                                 f"{env.model_name!r} has feet {env.foot_names}")
+        active = env.sim.state.active
+        stance = next((f for f in env.foot_names if f in active), None)
+        a = env.nominal_action()
+        if stance is None:
+            return a
+        tau = profile.swing_torque(stance, float(obs[env.t_heel_index]) + env.control_dt / 2)
+        u = tau if seen["other"][stance] == seen["plus"] else -tau
+        a[0] = float(np.clip(u / env.max_hip_torque, -1.0, 1.0))
+        return a
+
+    policy.__name__ = name
+    return policy
+
+
 def noisy_policy(policy: Policy, sigma: float, rng: np.random.Generator) -> Policy:
     """``policy`` with N(0, ``sigma``²) added to each action entry, clipped to [-1, 1]."""
     sigma = _check_noise(sigma)
@@ -90,12 +128,13 @@ def _check_noise(sigma: float) -> float:
 
 
 def run_episode(env: AmputeeWalkEnv, policy: Policy, seed: int, max_steps: int = 1000,
-                action_noise: float = 0.0) -> dict[str, Any]:
+                action_noise: float = 0.0, reset_options: dict | None = None) -> dict[str, Any]:
     """One episode of at most ``max_steps`` control steps from ``seed``, with
-    ``action_noise`` (see the module docstring) added to the policy's actions."""
+    ``action_noise`` (see the module docstring) added to the policy's actions, and
+    ``reset_options`` passed to the env's reset (``{"state": s}``: start from ``s``)."""
     if _check_noise(action_noise) > 0:
         policy = noisy_policy(policy, action_noise, np.random.default_rng([seed, 0xA5]))
-    obs, _ = env.reset(seed=seed)
+    obs, _ = env.reset(seed=seed, options=reset_options)
     steps, fell, info = 0, False, {}
     strikes: list[tuple[float, str]] = []
     for steps in range(1, max_steps + 1):
@@ -130,9 +169,9 @@ def run_episode(env: AmputeeWalkEnv, policy: Policy, seed: int, max_steps: int =
 
 
 def evaluate(env: AmputeeWalkEnv, policy: Policy, seeds: list[int], max_steps: int = 1000,
-             action_noise: float = 0.0) -> dict[str, Any]:
+             action_noise: float = 0.0, reset_options: dict | None = None) -> dict[str, Any]:
     """Episodes on ``seeds`` and their summary."""
-    eps = [run_episode(env, policy, s, max_steps, action_noise) for s in seeds]
+    eps = [run_episode(env, policy, s, max_steps, action_noise, reset_options) for s in seeds]
     finite = lambda k: [e[k] for e in eps if e[k] is not None and math.isfinite(e[k])]  # noqa: E731
     summ = {
         "episodes": len(eps), "action_noise": float(action_noise), "fall_rate": float(np.mean([e["fell"] for e in eps])),

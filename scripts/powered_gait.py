@@ -3,6 +3,10 @@ passive cycle (amputee_gym/walkers/powered.py).
 
     .venv/bin/python scripts/powered_gait.py [--model amputee_walker] [--out runs/powered_gait]
         [--start-deg 2.25] [--slope-step 0.25] [--knee-margin-ms 20] [--clearance-mm 3]
+        [--max-knee-flexion-deg 100]
+
+Every gait is held to the env's fall criteria (knee flexion, hip height, no node but
+a foot below the ground), so the gait found is one AmputeeWalkEnv lets walk.
 
 1. the passive stride cycle at ``--start-deg`` (Newton shooting);
 2. slope continuation to 0° in ``--slope-step`` steps, the speed maximised at each
@@ -44,6 +48,7 @@ def _line(g: PoweredGait, seconds: float) -> str:
             f"|P(u)-u| {s['periodicity_residual']:.1e}  stride {s['stride_time_s']:.3f} s {s['stride_length_m']:.3f} m  "
             f"knee margins {', '.join(f'{m * 1000:.0f}' for m in s['knee_margin_s'])} ms  "
             f"clearance {', '.join(f'{c * 1000:.1f}' for c in s['clearance_m'])} mm  "
+            f"knee flexion {', '.join(f'{v:.0f}' for v in s['max_knee_flexion_deg'].values())} deg  "
             f"peak {s['peak_torque_Nm']:.1f} N m{mult}  ({seconds:.0f} s)")
 
 
@@ -58,6 +63,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--knee-margin-ms", type=float, default=20.0,
                     help="least time from the swing knee's lock to the heel strike [ms]")
     ap.add_argument("--clearance-mm", type=float, default=3.0, help="least swing-foot clearance [mm]")
+    ap.add_argument("--max-knee-flexion-deg", type=float, default=100.0,
+                    help="most knee flexion [deg] (the env's fall criterion, AmputeeWalkEnv's max_knee_flexion)")
     ap.add_argument("--max-iter", type=int, default=40, help="SLSQP iterations per slope")
     ap.add_argument("--level-iter", type=int, default=100, help="SLSQP iterations on level ground")
     args = ap.parse_args(argv)
@@ -71,7 +78,10 @@ def main(argv: list[str] | None = None) -> int:
     out.mkdir(parents=True, exist_ok=True)
 
     sim = Simulator(compile_model(load_model(args.model)), Settings(dt=2e-3, locate_release=True))
-    margins = dict(knee_margin_s=args.knee_margin_ms / 1000, clearance_m=args.clearance_mm / 1000)
+    if not (0 < args.max_knee_flexion_deg <= 180):
+        ap.error(f"--max-knee-flexion-deg {args.max_knee_flexion_deg} must lie in (0, 180]")
+    margins = dict(knee_margin_s=args.knee_margin_ms / 1000, clearance_m=args.clearance_mm / 1000,
+                   max_knee_flexion=math.radians(args.max_knee_flexion_deg))
     if args.from_gait:
         try:
             start, profile, saved = load_gait(sim, args.from_gait)

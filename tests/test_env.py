@@ -152,6 +152,28 @@ def test_state_round_trip_pickle_and_bad_actions():
         env.step(np.zeros(3, dtype=np.float32))
 
 
+def test_reset_from_a_given_state_and_bad_reset_options():
+    """``options={"state": s}`` starts the episode at ``s`` (here a state one step into
+    the default start, with no reset noise), and the returned observation is its own;
+    set_state returns the same observation for the same state."""
+    env = AmputeeWalkEnv(action_mode="hip", slope_deg=0.0, reset_noise_scale=0.0)
+    env.reset(seed=0)
+    for _ in range(30):
+        obs_ref = env.step(np.zeros(1, dtype=np.float32))[0]
+    s = env.sim.state.copy()
+    stance = [f for f in env.foot_names if f in s.active]
+    assert len(stance) == 1
+    obs, _ = env.reset(seed=1, options={"state": s})
+    assert np.array_equal(env.sim.state.z, s.z) and np.allclose(env.sim.state.zd, s.zd, atol=1e-12)
+    assert np.allclose(obs[:8], obs_ref[:8], atol=1e-12)  # the segments' angles and rates
+    with pytest.raises(ValueError, match="'start'.*valid: 'state'"):
+        env.reset(seed=0, options={"start": s})
+    with pytest.raises(ValueError, match="give a simulator State"):
+        env.reset(seed=0, options={"state": s.z})
+    with pytest.raises(ValueError, match="single stance"):
+        env.reset(seed=0, options={"state": env.sim.make_state(s.z, s.zd, s.p, frozenset())})
+
+
 def test_bad_constructor_arguments_name_the_fault():
     with pytest.raises(ValueError, match="action_mode='legs'"):
         AmputeeWalkEnv(action_mode="legs")

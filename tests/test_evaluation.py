@@ -11,7 +11,8 @@ import pytest
 from scipy.stats import norm
 
 from amputee_gym.env import AmputeeWalkEnv
-from amputee_gym.evaluation import evaluate, noisy_policy, passive_policy, run_episode
+from amputee_gym.evaluation import evaluate, noisy_policy, passive_policy, powered_gait_policy, run_episode
+from amputee_gym.walkers.powered import HipProfile
 
 
 def _clipped_normal_variance(sigma: float, c: float = 1.0) -> float:
@@ -89,3 +90,30 @@ def test_evaluate_cli_horizon_in_seconds(tmp_path):
         r = subprocess.run([sys.executable, str(SCRIPT), "passive", "--episodes", "1", "--seconds", bad],
                            capture_output=True, text=True)
         assert r.returncode != 0 and "--seconds" in r.stderr, (bad, r.stderr[-500:])
+
+
+def test_powered_gait_policy_plays_the_profile_at_the_interval_midpoint():
+    """At the env's start the sound foot is in stance and no time has passed since the
+    strike: the first action is the sound-stance profile at half a control step, in
+    the env's sign (+ swings the prosthetic thigh forward, the swing thigh here)."""
+    prof = HipProfile({"sound": np.array([10.0]), "prosthetic": np.array([0.0, 3.0])},
+                      {"sound": 0.5, "prosthetic": 0.4})
+    env = AmputeeWalkEnv(action_mode="hip", slope_deg=0.0, max_hip_torque=60.0)
+    obs, _ = env.reset(seed=0)
+    assert "sound" in env.sim.state.active and obs[env.t_heel_index] == 0.0
+    a = powered_gait_policy(prof)(obs, env)
+    assert a[0] == pytest.approx(10.0 * math.sin(math.pi * 0.01 / 0.5) / 60.0, rel=1e-6)
+    with pytest.raises(ValueError, match="action_mode"):
+        damping = AmputeeWalkEnv(action_mode="damping", slope_deg=0.0)
+        powered_gait_policy(prof)(damping.reset(seed=0)[0], damping)
+    with pytest.raises(ValueError, match="feet"):
+        other = HipProfile({"left": np.zeros(1), "right": np.zeros(1)}, {"left": 0.5, "right": 0.5})
+        powered_gait_policy(other)(obs, env)
+
+
+def test_evaluate_cli_refuses_a_file_that_is_not_a_gait(tmp_path):
+    bad = tmp_path / "not_a_gait.json"
+    bad.write_text(json.dumps({"speed_m_s": 1.0}))
+    r = subprocess.run([sys.executable, str(SCRIPT), "powered_gait", "--episodes", "1", "--gait", str(bad)],
+                       capture_output=True, text=True)
+    assert r.returncode != 0 and "--gait" in r.stderr and "not_a_gait.json" in r.stderr, r.stderr[-500:]

@@ -18,7 +18,10 @@ from amputee_gym.model.loader import load_model
 from amputee_gym.solver.hht import Settings
 from amputee_gym.solver.simulator import Simulator
 from amputee_gym.walkers.gait import PoincareMap, find_limit_cycle
-from amputee_gym.walkers.powered import HipProfile, PeriodicGaitProblem, load_gait, powered_stride, swing_plus
+from amputee_gym.env import AmputeeWalkEnv
+from amputee_gym.evaluation import powered_gait_policy
+from amputee_gym.walkers.powered import (MAX_KNEE_FLEXION_RAD, HipProfile, PeriodicGaitProblem, load_gait,
+                                         powered_stride, swing_plus)
 
 GAIT = Path(__file__).resolve().parents[1] / "configs" / "gaits" / "amputee_walker_powered.json"
 
@@ -83,15 +86,14 @@ def test_committed_gait_is_periodic_and_its_work_pays_its_losses(sim):
     N, d = pm.chart(start)
     r = powered_stride(sim, pm, start, profile)
     residual = np.abs(pm.to_u(start, N, r.state)).max()
-    # Newton on the start state stalls at 6e-5 for this gait (rad/s; the gaits on slopes
-    # reach 1e-10): a stride that returns to a millionth of its velocities' scale
-    assert residual < 1e-4, residual
+    # Newton on the start state converged to 8e-10 (chart units: rad, m, rad/s, m/s)
+    assert residual < 1e-8, residual
     speed = r.length_m / r.time_s
     assert speed == pytest.approx(summary["speed_m_s"], rel=1e-6)
     assert profile.peak_torque() <= 60.0 + 1e-6
     assert min(r.clearance_m) > 0.0 and min(r.knee_margin_s) > 0.0 and r.scuffs == 0
     # Energy: W_actuator + m g L sin γ = losses + ΔE, to within the integrator's error,
-    # which must shrink as the step halves (measured: 6.6 % of the losses at 2 ms, 2.4 %
+    # which must shrink as the step halves (measured: 8.2 % of the losses at 2 ms, 2.6 %
     # at 1 ms; the losses move most, the stiff knee-stop transients' dissipation).
     mass = float(sim.cs.masses.reshape(-1, 3)[:, 0].sum())
     errors = []
@@ -116,3 +118,50 @@ def test_zero_torque_on_the_passive_slope_is_the_passive_cycle(sim):
     r = pr.stride(w)
     assert r is not None and np.abs(pr.periodicity(w, r)).max() < 1e-6
     assert r.positive_work_J == 0.0
+
+
+def test_polish_in_another_chart_finds_the_committed_gait(sim):
+    """The fixed point does not depend on the chart it is sought in. Charted at a
+    section state 0.003 away from the gait's start (so that the start's chart
+    coordinates u are not small), Newton on the stride map must land on the committed
+    start state. A periodicity residual of end − u instead of end − start (the defect
+    fixed in 17443e9: the start is u corrected onto the constraints, which is not u when
+    u is not small) lands 2.8e-4 rad/s away here, measured; the right one 1.4e-9. (At
+    0.01 away Newton's first step falls.)"""
+    start, profile, summary = load_gait(sim, GAIT)
+    pm = PoincareMap(sim)
+    N, d = pm.chart(start)
+    shift = 0.003 * np.cos(np.arange(2 * d))  # every chart direction, positions and rates
+    away = pm.from_u(start, N, shift)
+    pr = PeriodicGaitProblem(sim, away, math.radians(summary["slope_deg"]))
+    w = pr.polish(pr.unknowns(profile), tol=1e-10)
+    found = pr.start(w)
+    assert np.abs(found.z - start.z).max() < 1e-6 and np.abs(found.zd - start.zd).max() < 1e-6, \
+        (np.abs(found.z - start.z).max(), np.abs(found.zd - start.zd).max())
+
+
+def test_committed_gait_walks_in_the_env():
+    """The env, not the search, judges the gait: its dynamics (penalty stops released
+    on the step grid, as the source's (4.17), not located) and its fall criteria
+    (knee flexion past 100°, a node that is not a foot below the ground, the hip below
+    0.6 leg lengths). Played open loop from its section state, at the simulator's
+    step, the committed profile walks two strides with no fall, and the heel strikes
+    come when the gait's do."""
+    env = AmputeeWalkEnv(action_mode="hip", slope_deg=0.0, control_dt=2e-3, reset_noise_scale=0.0)
+    env.reset(seed=0)
+    start, profile, summary = load_gait(env.sim, GAIT)
+    state = env.get_state()
+    state.update(sim=env.sim.make_state(start.z, start.zd, start.p, start.active), armed=set(), last_stance_x=0.0)
+    obs = env.set_state(state)
+    policy = powered_gait_policy(profile)
+    strikes = []
+    for _ in range(int(2 * summary["stride_time_s"] / env.control_dt) + 5):
+        obs, _, terminated, _, info = env.step(policy(obs, env))
+        assert not terminated, (info.get("termination"), info["time_s"])
+        strikes += [t for t, kind, _ in info.get("events", ()) if kind == "heel_strike"]
+    sim = Simulator(env.cs, Settings(dt=2e-3, locate_release=True))
+    r = powered_stride(sim, PoincareMap(sim), sim.make_state(start.z, start.zd, start.p, start.active), profile)
+    expected = np.cumsum([rec.step_time_s for rec in r.steps] * 2)
+    assert len(strikes) == 4
+    assert np.abs(np.array(strikes) - expected).max() < 5e-3, (strikes, expected)
+    assert max(r.knee_flexion_rad.values()) <= MAX_KNEE_FLEXION_RAD

@@ -5,7 +5,10 @@
 
 Baselines: ``passive`` (zero torque, nominal damping), ``best_fixed_damping`` (the
 best constant damping of a grid, chosen on the same seeds), ``pd_hip`` (a scripted PD
-hip swing). A baseline runs in the env of ``--config`` (default: hip_level's env with
+hip swing), ``powered_gait`` (the periodic hip-torque gait of
+``configs/gaits/amputee_walker_powered.json``, or ``--gait FILE``, played open loop;
+each episode starts from the gait's own section state with the env's reset noise, or
+with ``--gait-start env`` from the env's start, as every other controller does). A baseline runs in the env of ``--config`` (default: hip_level's env with
 the action mode it needs). Seeds are 1000, 1001, … for every controller.
 ``--action-noise SIGMA`` adds N(0, SIGMA²) to every action (normalised units), a
 robustness probe: how much disturbance a gait takes before it falls. ``--seconds S``
@@ -33,9 +36,13 @@ from amputee_gym.evaluation import (  # noqa: E402
     format_table,
     passive_policy,
     pd_hip_policy,
+    powered_gait_policy,
 )
+from amputee_gym.walkers.powered import load_gait  # noqa: E402
 
-BASELINES = ("passive", "best_fixed_damping", "pd_hip")
+BASELINES = ("passive", "best_fixed_damping", "pd_hip", "powered_gait")
+#: the periodic powered gait the ``powered_gait`` baseline plays (scripts/powered_gait.py)
+POWERED_GAIT = Path(__file__).resolve().parents[1] / "configs" / "gaits" / "amputee_walker_powered.json"
 SEED0 = 1000
 
 
@@ -50,12 +57,13 @@ def _env_kwargs(config: str | Path | None, action_mode: str | None = None) -> di
     return kw
 
 
-def _record(env_kwargs: dict, policy, seed: int, path: str, max_steps: int = 1000) -> None:
+def _record(env_kwargs: dict, policy, seed: int, path: str, max_steps: int = 1000,
+            reset_options: dict | None = None) -> None:
     from amputee_gym.recording import RerunEpisodeRecorder
 
     out = Path(path)
     rec = RerunEpisodeRecorder(AmputeeWalkEnv(**env_kwargs), out.parent, prefix=out.stem + "_tmp")
-    obs, _ = rec.reset(seed=seed)
+    obs, _ = rec.reset(seed=seed, options=reset_options)
     for _ in range(max_steps):
         obs, r, term, trunc, _ = rec.step(policy(obs, rec.unwrapped))
         if term or trunc:
@@ -162,6 +170,11 @@ def main(argv: list[str] | None = None) -> int:
                     "--action-noise)")
     ap.add_argument("--config", default=None, help="training config whose env a baseline runs in")
     ap.add_argument("--json", default=None, help="write the results as JSON")
+    ap.add_argument("--gait", default=str(POWERED_GAIT), help="the powered_gait baseline's gait (a JSON from "
+                    "scripts/powered_gait.py)")
+    ap.add_argument("--gait-start", choices=("cycle", "env"), default="cycle",
+                    help="where the powered_gait baseline's episodes start: the gait's section state (with the "
+                         "env's reset noise; default) or the env's own start")
     ap.add_argument("--model", choices=("best", "last"), default="best",
                     help="a run's best model by its evaluations during training (best/best_model.zip, the one "
                          "final_eval.json reports) or its last (model.zip); default best")
@@ -179,24 +192,36 @@ def main(argv: list[str] | None = None) -> int:
         raise SystemExit(f"--seconds {args.seconds}: give a positive horizon in seconds")
     seeds = list(range(SEED0, SEED0 + args.episodes))
     if args.target in BASELINES:
-        modes = {"passive": None, "pd_hip": "hip", "best_fixed_damping": "damping"}
+        modes = {"passive": None, "pd_hip": "hip", "best_fixed_damping": "damping", "powered_gait": "hip"}
         kw = _env_kwargs(args.config, modes[args.target])
         try:
             n = horizon_steps(kw, args.seconds)
         except ValueError as e:
             raise SystemExit(f"--seconds: {e}") from None
+        reset_options = None
         if args.target == "passive":
             policy, name = passive_policy, "passive"
         elif args.target == "pd_hip":
             policy = pd_hip_policy()
             name = policy.__name__
+        elif args.target == "powered_gait":
+            env = AmputeeWalkEnv(**kw)
+            try:
+                start, profile, _ = load_gait(env.sim, args.gait)
+            except (OSError, ValueError, KeyError) as e:
+                raise SystemExit(f"--gait {args.gait}: not a gait from scripts/powered_gait.py ({e})") from None
+            name = f"powered_gait ({args.gait_start} start)"
+            policy = powered_gait_policy(profile, name)
+            if args.gait_start == "cycle":
+                reset_options = {"state": start}
         else:
             cf, ce, _ = best_fixed_damping(kw, seeds, action_noise=args.action_noise, max_steps=n)
             policy = fixed_damping_policy(cf, ce)
             name = policy.__name__
-        res = evaluate(AmputeeWalkEnv(**kw), policy, seeds, max_steps=n, action_noise=args.action_noise)
+        res = evaluate(AmputeeWalkEnv(**kw), policy, seeds, max_steps=n, action_noise=args.action_noise,
+                       reset_options=reset_options)
         if args.rerun:
-            _record(kw, policy, seeds[0], args.rerun, n)
+            _record(kw, policy, seeds[0], args.rerun, n, reset_options)
     else:
         run = Path(args.target)
         if not (run / "model.zip").exists():
@@ -213,7 +238,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.action_noise > 0:
         name = f"{name}, noise {args.action_noise:g}"
     print(format_table({name: res}))
-    print(f"seeds {seeds[0]}-{seeds[-1]}, horizon {args.seconds:g} s per episode")
+    print(f"seeds {seeds[0]}-{seeds[-1]}, horizon {args.seconds:g} s per episode"
+          + (f", gait {args.gait}" if args.target == "powered_gait" else ""))
     if args.json:
         Path(args.json).write_text(json.dumps(res, indent=2))
     return 0

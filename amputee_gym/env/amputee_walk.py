@@ -17,6 +17,7 @@ from ..solver.hht import Settings, SolverError, active_rows
 from ..solver.simulator import Simulator
 from ..solver.start import correct_positions, project_velocities
 from ..solver.state import State
+from ..walkers.gait import fall_indices
 from ..walkers.momentum import angular_momentum
 
 ACTION_MODES = ("hip", "damping", "hip+damping")
@@ -239,16 +240,13 @@ class AmputeeWalkEnv(gym.Env):
         #: the feet, in the order of ``info["ground_reaction_N"]``'s rows
         self.foot_names = [f.name for f in self._feet]
         self._foot_nodes = {f.node for f in self._feet}
-        self._hip_node = next((el.nodes[0] for el in m.elements if el.name == "hat"), m.elements[0].nodes[0])
+        fall = fall_indices(m, cs)  # what _fallen watches, shared with the powered-gait search
+        self._hip_node = fall.hip_node
         pros = legs.get("prosthetic")
         self._pknee = (cs.index(m.element(pros[0]).nodes[1], "theta"), cs.index(m.element(pros[1]).nodes[1], "theta")) \
             if pros and len(pros) >= 2 else None
-        self._knees = []
-        for elems in legs.values():
-            if len(elems) >= 2 and hasattr(m.element(elems[1]), "la"):
-                self._knees.append((cs.index(m.element(elems[0]).nodes[1], "theta"),
-                                    cs.index(m.element(elems[1]).nodes[1], "theta")))
-        self._hip_x = cs.index(self._hip_node, "x")
+        self._knees = list(fall.knees.values())
+        self._hip_x = fall.hip_x
         self._seg_theta = np.array(self._seg_theta, dtype=np.intp)
         # runtime parameter slots the actions write
         self._p_hip = cs.param(f"{self.hip.name}.u") if "hip" in action_mode else None
@@ -256,7 +254,7 @@ class AmputeeWalkEnv(gym.Env):
             if "damping" in action_mode else []
         self._hyd_ends = (cs.index(self.hydraulics[0].nodes[0], "x"), cs.index(self.hydraulics[0].nodes[2], "x")) \
             if self.hydraulics else None
-        self._non_foot_y = np.array([3 * k + 1 for k, n in enumerate(m.nodes) if n not in self._foot_nodes], dtype=int)
+        self._non_foot_y = fall.non_foot_y
         n_obs = 2 * len(self.segments) + (3 if self.hydraulics and self._pknee else 0) + len(self._feet) + 1 + 3 + 1
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(n_obs,), dtype=np.float64)
         #: index of the observation's time since the last heel strike [s]
@@ -311,6 +309,10 @@ class AmputeeWalkEnv(gym.Env):
 
     # ---------------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """Start an episode. ``options={"state": s}`` starts it from the simulator state
+        ``s`` of this model (a section state of a gait, say: one foot pinned at x = 0)
+        instead of the model's placed start; the slope, the randomisation and the reset
+        noise apply to it as to the default start."""
         super().reset(seed=seed)
         rng = self.np_random
         sim, cs = self.sim, self.cs
@@ -319,7 +321,7 @@ class AmputeeWalkEnv(gym.Env):
         self.slope = slope
         if self._base_state is None:
             self._base_state = sim.initial_state()
-        base = self._base_state
+        base = self._start_from(options)
         p = base.p.copy()
         gx, gy = self.model.gravity_vector(slope)
         p[cs.param("gravity.x")], p[cs.param("gravity.y")] = gx, gy
@@ -356,6 +358,24 @@ class AmputeeWalkEnv(gym.Env):
         self._first_obs_time = 0.0
         obs = self._obs()
         return obs, {"slope_rad": slope}
+
+    def _start_from(self, options: dict | None) -> State:
+        if not options:
+            return self._base_state
+        unknown = set(options) - {"state"}
+        if unknown:
+            raise ValueError(f"reset options {sorted(unknown)} unknown; valid: 'state' (a simulator State)")
+        s = options["state"]
+        if not isinstance(s, State):
+            raise ValueError(f"reset option 'state' is a {type(s).__name__}; give a simulator State "
+                             "(amputee_gym.solver.state.State) of this env's model")
+        if s.z.shape != (self.cs.n,) or s.p.shape != self.cs.param_defaults.shape:
+            raise ValueError(f"reset option 'state' has {s.z.size} coordinates and {s.p.size} parameters; the "
+                             f"env's model {self.model_name!r} has {self.cs.n} and {self.cs.param_defaults.size}")
+        pinned = [f.name for f in self._feet if f.name in s.active]
+        if len(pinned) != 1:
+            raise ValueError(f"reset option 'state' has feet {pinned} pinned; an episode starts in single stance")
+        return s
 
     def _hat_name(self) -> str:
         return next((el.name for el in self.model.elements if el.name == "hat"), "hat")
@@ -522,8 +542,8 @@ class AmputeeWalkEnv(gym.Env):
                 "knee_events": self.knee_events, "slope": self.slope, "armed": set(self.sim._armed),
                 "last_stance_x": self.sim._last_stance_x}
 
-    def set_state(self, state: dict[str, Any]) -> None:
-        """Restore a state from :meth:`get_state` (exactly)."""
+    def set_state(self, state: dict[str, Any]) -> np.ndarray:
+        """Restore a state from :meth:`get_state` (exactly); returns its observation."""
         self.sim.state = state["sim"].copy()
         self.sim.events = []
         self._events_seen = 0
@@ -533,6 +553,7 @@ class AmputeeWalkEnv(gym.Env):
         self.energy_spent, self.heel_strikes = state["energy_spent"], state["heel_strikes"]
         self.knee_events, self.slope = state["knee_events"], state["slope"]
         self.positive_work, self.hydraulic_work = state["positive_work"], state["hydraulic_work"]
+        return self._obs()
 
     def __getstate__(self) -> dict[str, Any]:
         st = {"kwargs": self._kwargs, "np_random": self.np_random if self._np_random is not None else None}

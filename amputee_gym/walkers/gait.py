@@ -84,6 +84,31 @@ def hip_height(sim: Simulator, s: State) -> float:
     return float(q[1::3].max())
 
 
+@dataclass
+class FallIndices:
+    """Where the env's fall measures sit in the absolute positions q: per leg with a
+    knee (a second segment with an axis), the thigh's and shank's angle indices (knee
+    flexion is their difference [rad]); the y indices of the nodes that are not feet;
+    the hip node (the ``hat`` element's first node, else the first element's) and its
+    x and y indices."""
+
+    knees: dict[str, tuple[int, int]]
+    non_foot_y: np.ndarray
+    hip_node: str
+    hip_x: int
+    hip_y: int
+
+
+def fall_indices(model, cs) -> FallIndices:
+    legs = model.meta.get("legs") or {}
+    knees = {leg: (cs.index(model.element(el[0]).nodes[1], "theta"), cs.index(model.element(el[1]).nodes[1], "theta"))
+             for leg, el in legs.items() if len(el) >= 2 and hasattr(model.element(el[1]), "la")}
+    feet = {f.node for f in model.feet}
+    non_foot_y = np.array([3 * k + 1 for k, n in enumerate(model.nodes) if n not in feet], dtype=int)
+    hip = next((el.nodes[0] for el in model.elements if el.name == "hat"), model.elements[0].nodes[0])
+    return FallIndices(knees, non_foot_y, hip, cs.index(hip, "x"), cs.index(hip, "y"))
+
+
 def walk(sim: Simulator, n_steps: int | None = 10, duration: float | None = None, record: bool = False,
          max_step_time: float = 5.0, on_step: Callable[[StepRecord], None] | None = None,
          on_sample: Callable[[Simulator], None] | None = None) -> WalkResult:

@@ -27,7 +27,10 @@ output's derivative by forward differences from one set of strides:
   the swing foot clears the ground by at least ``clearance_m`` (3 mm) from a quarter
   of the step until 20 ms before the strike: no scuffing, which the simulator counts
   but lets pass (SPEC §7), so the gait does not rely on a foot passing through the
-  ground; optionally a least speed;
+  ground; the env's fall criteria (:class:`~amputee_gym.env.AmputeeWalkEnv` ends an
+  episode on them), so that a gait found here is one the env lets walk: each knee
+  flexed at most ``max_knee_flexion`` (100°), no node but a foot below the ground,
+  the hip above ``fall_height`` (0.6) leg lengths; optionally a least speed;
 - objective: the speed (maximised), or the mechanical cost of transport (positive
   work / (m g L)).
 
@@ -61,11 +64,14 @@ import numpy as np
 
 from ..solver.simulator import Simulator
 from ..solver.state import State
-from .gait import GaitError, PoincareMap, walk, with_slope
+from .gait import GaitError, PoincareMap, fall_indices, walk, with_slope
 
 #: the optimisation's constraints (see the module docstring)
 KNEE_MARGIN_S = 0.02
 CLEARANCE_M = 0.003
+#: the env's fall criteria (AmputeeWalkEnv's defaults): knee flexion [rad], hip height [leg lengths]
+MAX_KNEE_FLEXION_RAD = math.radians(100.0)
+FALL_HEIGHT = 0.6
 _WINDOW_BOUNDS_S = (0.25, 1.2)
 _TORQUE_GRID = np.linspace(0.0, 1.0, 21)[1:-1]
 
@@ -120,7 +126,9 @@ class StrideResult:
     [s], length [m], positive and net actuator work [J], the mechanical energy it lost
     [J] (impacts, dissipation, penalty releases), per step the knee margin [s] (heel
     strike time minus the time the swing knee reached its stop) and the swing foot's
-    clearance [m], and the scuffs the simulator counted."""
+    clearance [m], and the scuffs the simulator counted; over the whole stride, each
+    leg's largest knee flexion [rad] (thigh angle minus shank angle, as the env
+    measures it), the lowest node that is not a foot [m] and the lowest hip [m]."""
 
     state: State
     time_s: float
@@ -131,22 +139,28 @@ class StrideResult:
     knee_margin_s: list[float]
     clearance_m: list[float]
     scuffs: int
+    knee_flexion_rad: dict[str, float] = field(default_factory=dict)
+    lowest_node_m: float = math.inf
+    lowest_hip_m: float = math.inf
     steps: list = field(default_factory=list)
 
 
 def powered_stride(sim: Simulator, pm: PoincareMap, start: State, profile: HipProfile,
-                   max_step_time: float = 2.0) -> StrideResult:
-    """Walk ``pm.period_steps`` steps from ``start`` under ``profile`` (the torque is
-    set at each time step from the profile at the step's midpoint); raise
-    :class:`GaitError` if the walker falls or does not complete them."""
+                   max_step_time: float = 2.0, n_steps: int | None = None) -> StrideResult:
+    """Walk ``n_steps`` steps (default ``pm.period_steps``, a stride) from ``start``
+    under ``profile`` (the torque is set at each time step from the profile at the
+    step's midpoint); raise :class:`GaitError` if the walker falls or does not
+    complete them."""
     cs = sim.cs
+    n_steps = pm.period_steps if n_steps is None else int(n_steps)
     i_hip = cs.param(f"{next(a for a in sim.model.actuators if a.kind == 'torque').name}.u")
     plus = swing_plus(sim)
     dt = sim.settings.dt
     sim.reset(start)
     track = {"t": start.t, "stance": pm.stance_of(start), "seen": 0, "k": 0}
-    heights: list[list[tuple[float, float]]] = [[] for _ in range(pm.period_steps)]
+    heights: list[list[tuple[float, float]]] = [[] for _ in range(n_steps)]
     other = {f.name: next(g.name for g in sim.model.feet if g.name != f.name) for f in sim.model.feet}
+    watch = _fall_watch(sim)
 
     def set_torque(sim: Simulator) -> None:
         for e in sim.events[track["seen"]:]:
@@ -157,8 +171,9 @@ def powered_stride(sim: Simulator, pm: PoincareMap, start: State, profile: HipPr
         s = sim.state
         stance = track["stance"]
         swing = other[stance]
-        if track["k"] < pm.period_steps:
-            q = cs.positions(s.z, s.p)
+        q = cs.positions(s.z, s.p)
+        watch.sample(q)
+        if track["k"] < n_steps:
             heights[track["k"]].append((s.t - track["t"], float(q[sim._foot_xy[swing][1]])))
         tau = profile.swing_torque(stance, s.t + dt / 2 - track["t"])
         u = tau if swing == plus else -tau
@@ -171,8 +186,8 @@ def powered_stride(sim: Simulator, pm: PoincareMap, start: State, profile: HipPr
 
     set_torque(sim)
     e0 = sim.state.energy.copy()
-    res = walk(sim, n_steps=pm.period_steps, on_sample=set_torque, max_step_time=max_step_time)
-    if res.fell or len(res.steps) < pm.period_steps:
+    res = walk(sim, n_steps=n_steps, on_sample=set_torque, max_step_time=max_step_time)
+    if res.fell or len(res.steps) < n_steps:
         raise GaitError(f"the powered stride did not complete ({res.reason})")
     end = res.steps[-1].state
     # the knee margin of each step, from the event log
@@ -183,11 +198,11 @@ def powered_stride(sim: Simulator, pm: PoincareMap, start: State, profile: HipPr
             locked[e.name] = e.t
         elif e.kind == "knee_stop_off":
             locked.pop(e.name, None)
-        elif e.kind == "heel_strike" and len(margins) < pm.period_steps:
+        elif e.kind == "heel_strike" and len(margins) < n_steps:
             stop = _knee_stop_of(sim, e.name)
             margins.append(e.t - locked[stop] if stop in locked else -1.0)
     clearance = []
-    for k, rec in enumerate(res.steps[:pm.period_steps]):
+    for k, rec in enumerate(res.steps[:n_steps]):
         h = [y for t, y in heights[k] if 0.25 * rec.step_time_s <= t <= rec.step_time_s - 0.02]
         clearance.append(min(h) if h else 0.0)
     e1 = end.energy
@@ -196,7 +211,25 @@ def powered_stride(sim: Simulator, pm: PoincareMap, start: State, profile: HipPr
         length_m=sum(r.step_length_m for r in res.steps),
         positive_work_J=e1.positive_actuator_work - e0.positive_actuator_work,
         actuator_work_J=e1.actuator_work - e0.actuator_work, losses_J=e1.losses - e0.losses,
-        knee_margin_s=margins, clearance_m=clearance, scuffs=sim.scuffs, steps=res.steps)
+        knee_margin_s=margins, clearance_m=clearance, scuffs=sim.scuffs, knee_flexion_rad=dict(watch.flexion),
+        lowest_node_m=watch.lowest_node, lowest_hip_m=watch.lowest_hip, steps=res.steps)
+
+
+class _fall_watch:
+    """The extremes of the env's fall measures (:func:`~.gait.fall_indices`) over a
+    walk, sampled from absolute positions q."""
+
+    def __init__(self, sim: Simulator):
+        self.ix = fall_indices(sim.model, sim.cs)
+        self.flexion = {leg: -math.inf for leg in self.ix.knees}
+        self.lowest_node = self.lowest_hip = math.inf
+
+    def sample(self, q: np.ndarray) -> None:
+        for leg, (a, b) in self.ix.knees.items():
+            self.flexion[leg] = max(self.flexion[leg], float(q[a] - q[b]))
+        if self.ix.non_foot_y.size:
+            self.lowest_node = min(self.lowest_node, float(q[self.ix.non_foot_y].min()))
+        self.lowest_hip = min(self.lowest_hip, float(q[self.ix.hip_y]))
 
 
 def _knee_stop_of(sim: Simulator, foot: str) -> str:
@@ -214,7 +247,8 @@ class PoweredGait:
     """A periodic powered gait: its section state, the hip profile, the slope [rad],
     speed [m/s], mechanical cost of transport, stride time [s] and length [m], the
     largest periodicity residual |P(u) − u| (chart units: rad, m, rad/s, m/s), and the
-    stride's knee margins [s], clearances [m] and peak torque [N·m]."""
+    stride's knee margins [s], clearances [m], peak torque [N·m], each leg's largest
+    knee flexion [rad] and the lowest node that is not a foot [m]."""
 
     state: State
     profile: HipProfile
@@ -227,13 +261,17 @@ class PoweredGait:
     knee_margin_s: list[float]
     clearance_m: list[float]
     peak_torque_Nm: float
+    knee_flexion_rad: dict[str, float] = field(default_factory=dict)
+    lowest_node_m: float = math.nan
     multipliers: np.ndarray | None = None
 
     def summary(self) -> dict[str, Any]:
         out = {"slope_deg": math.degrees(self.slope), "speed_m_s": self.speed_m_s, "cot_mech": self.cot,
                "stride_time_s": self.stride_time_s, "stride_length_m": self.stride_length_m,
                "periodicity_residual": self.residual, "knee_margin_s": self.knee_margin_s,
-               "clearance_m": self.clearance_m, "peak_torque_Nm": self.peak_torque_Nm}
+               "clearance_m": self.clearance_m, "peak_torque_Nm": self.peak_torque_Nm,
+               "max_knee_flexion_deg": {k: math.degrees(v) for k, v in self.knee_flexion_rad.items()},
+               "lowest_non_foot_node_m": self.lowest_node_m}
         if self.multipliers is not None:
             out["floquet_multipliers"] = [[float(m.real), float(m.imag)] for m in self.multipliers]
             out["max_multiplier_modulus"] = float(np.abs(self.multipliers).max())
@@ -268,13 +306,20 @@ class PeriodicGaitProblem:
 
     def __init__(self, sim: Simulator, ref: State, slope: float, n_coeffs: int = 6,
                  max_torque: float | None = None, knee_margin_s: float = KNEE_MARGIN_S,
-                 clearance_m: float = CLEARANCE_M):
+                 clearance_m: float = CLEARANCE_M, max_knee_flexion: float = MAX_KNEE_FLEXION_RAD,
+                 fall_height: float = FALL_HEIGHT):
         if not sim.settings.locate_release:
             raise ValueError("PeriodicGaitProblem needs Settings(locate_release=True): with releases on the "
                              "step grid the stride map jumps, and shooting stalls (see the module docstring)")
         if not (knee_margin_s >= 0 and clearance_m >= 0):
             raise ValueError(f"knee_margin_s={knee_margin_s}, clearance_m={clearance_m}: both must be >= 0")
         self.knee_margin_s, self.clearance_m = float(knee_margin_s), float(clearance_m)
+        if not (0 < max_knee_flexion <= math.pi and 0 <= fall_height < 1):
+            raise ValueError(f"max_knee_flexion={max_knee_flexion} rad must lie in (0, pi] and fall_height="
+                             f"{fall_height} (leg lengths) in [0, 1), as AmputeeWalkEnv's")
+        self.max_knee_flexion = float(max_knee_flexion)
+        self._leg_length = float(sim.model.meta.get("leg_length_m", 1.0))
+        self.min_hip_m = float(fall_height) * self._leg_length
         if n_coeffs < 1:
             raise ValueError(f"n_coeffs={n_coeffs}: give at least one sine coefficient per step")
         self.sim = sim
@@ -292,6 +337,7 @@ class PeriodicGaitProblem:
         self.max_torque = float(hip.limit if max_torque is None else max_torque)
         self.mass = float(sim.cs.masses.reshape(-1, 3)[:, 0].sum())
         self._cache: dict[bytes, StrideResult | None] = {}
+        self._n_knees = len(fall_indices(sim.model, sim.cs).knees)
 
     @property
     def n(self) -> int:
@@ -349,11 +395,13 @@ class PeriodicGaitProblem:
         r = self.stride(w)
         n_speed = 0 if v_min is None else 1
         if r is None:  # a fall: far from feasible, so the line search steps back
-            return np.concatenate([[1.0, 0.0], np.full(n, 1.0), np.full(4 + n_speed, -1.0), room])
+            return np.concatenate([[1.0, 0.0], np.full(n, 1.0), np.full(6 + self._n_knees + n_speed, -1.0), room])
         weight = self.mass * self.sim.model.gravity
         v = r.length_m / r.time_s
         ineq = [(m - self.knee_margin_s) * 10.0 for m in r.knee_margin_s] + \
-            [(c - self.clearance_m) * 100.0 for c in r.clearance_m]
+            [(c - self.clearance_m) * 100.0 for c in r.clearance_m] + \
+            [(self.max_knee_flexion - r.knee_flexion_rad[leg]) * 10.0 for leg in sorted(r.knee_flexion_rad)] + \
+            [r.lowest_node_m * 100.0, (r.lowest_hip_m - self.min_hip_m) * 10.0]
         if v_min is not None:
             ineq.append(v - v_min)
         return np.concatenate([[max(r.positive_work_J, 0.0) / (weight * r.length_m), -v],
@@ -409,6 +457,7 @@ class PeriodicGaitProblem:
             cot=r.positive_work_J / (weight * r.length_m), stride_time_s=r.time_s, stride_length_m=r.length_m,
             residual=float(np.abs(self.periodicity(w, r)).max()), knee_margin_s=list(r.knee_margin_s),
             clearance_m=list(r.clearance_m), peak_torque_Nm=prof.peak_torque(),
+            knee_flexion_rad=dict(r.knee_flexion_rad), lowest_node_m=r.lowest_node_m,
             multipliers=self.multipliers(w) if multipliers else None)
 
     def polish(self, w: np.ndarray, tol: float = 1e-9, max_iter: int = 8, h: float = 1e-6) -> np.ndarray:
@@ -455,7 +504,7 @@ class PeriodicGaitProblem:
     def rechart(self, w: np.ndarray, slope: float) -> tuple["PeriodicGaitProblem", np.ndarray]:
         """The problem at ``slope`` charted at ``w``'s start state, and ``w`` in it."""
         pr = PeriodicGaitProblem(self.sim, self.start(w), slope, self.K, self.max_torque, self.knee_margin_s,
-                                 self.clearance_m)
+                                 self.clearance_m, self.max_knee_flexion, self.min_hip_m / self._leg_length)
         w2 = w.copy()
         w2[:2 * self.d] = 0.0
         return pr, w2
