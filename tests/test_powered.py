@@ -165,3 +165,18 @@ def test_committed_gait_walks_in_the_env():
     assert len(strikes) == 4
     assert np.abs(np.array(strikes) - expected).max() < 5e-3, (strikes, expected)
     assert max(r.knee_flexion_rad.values()) <= MAX_KNEE_FLEXION_RAD
+    # the search's knee-flexion measure is the env's: an env whose limit is a degree
+    # under the flexion the search reports ends the first stride as a fall, one a degree
+    # over lets it pass
+    flex = math.degrees(max(r.knee_flexion_rad.values()))
+    for limit, falls in ((flex - 1.0, True), (flex + 1.0, False)):
+        env = AmputeeWalkEnv(action_mode="hip", slope_deg=0.0, control_dt=2e-3, reset_noise_scale=0.0,
+                             max_knee_flexion=math.radians(limit))
+        obs, _ = env.reset(seed=0, options={"state": env.sim.make_state(start.z, start.zd, start.p, start.active)})
+        ended = None
+        for _ in range(int(summary["stride_time_s"] / env.control_dt)):
+            obs, _, terminated, _, info = env.step(policy(obs, env))
+            if terminated:
+                ended = info.get("termination")
+                break
+        assert (ended == "knee flexed past the limit") == falls, (limit, ended)
