@@ -104,3 +104,47 @@ def test_massless_coordinate_with_a_potential_is_rejected():
     }
     with pytest.raises(ModelError, match=r"coordinate p.theta has no inertia and no constraint but enters the actuators"):
         derive(model_from_dict(d))
+
+
+def test_knee_spring_variant_spans_the_knee_as_its_geometry_says(tmp_path):
+    """scripts/knee_spring_variant.py (an experiment, outside configs/models/): its
+    spring runs from 30 mm ahead of and 30 mm above the thigh's distal node to 30 mm
+    ahead of and 60 mm below the shank's proximal node, and the sound knee's hinge is
+    15 mm behind both nodes. Flexing the knee by φ turns the shank's mount about the
+    hinge, so the spring's length is |R(φ) (0.045, −0.060) − (0.045, 0.030)| m in the
+    thigh's (forward, up) frame: 90 mm in extension, 129 mm at 90°. Checked along a
+    passive stride, in whose sound swing the knee flexes and extends."""
+    import subprocess
+    import sys
+
+    import numpy as np
+
+    from amputee_gym.equations.compiled import compile_model
+    from amputee_gym.solver.hht import Settings
+    from amputee_gym.solver.simulator import Simulator
+    from amputee_gym.walkers.gait import fall_indices, walk
+
+    out = tmp_path / "ks.yaml"
+    r = subprocess.run([sys.executable, str(ROOT / "scripts" / "knee_spring_variant.py"), "--k", "8000",
+                        "--out", str(out)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr[-1000:]
+    model = load_model(out)
+    spring = model.element("knee_spring")
+    assert spring.k == 8000.0 and spring.L0 == pytest.approx(0.09)
+    cs = compile_model(model)
+    sim = Simulator(cs, Settings(dt=2e-3))
+    sim.reset(slope=math.radians(2.25))
+    a, b = fall_indices(model, cs).knees["sound"]
+    kt, ks = cs.index("Kt", "x"), cs.index("Ks", "x")
+    samples = []
+    walk(sim, n_steps=2, on_sample=lambda s: samples.append(cs.positions(s.state.z, s.state.p)))
+
+    def length(phi):
+        c, s = math.cos(phi), math.sin(phi)
+        shank = np.array([0.045 * c - 0.060 * s, -0.045 * s - 0.060 * c])
+        return float(np.hypot(*(shank - np.array([0.045, 0.030]))))
+
+    phis = np.array([q[a] - q[b] for q in samples])
+    measured = np.array([math.hypot(q[kt] - q[ks], q[kt + 1] - q[ks + 1]) for q in samples])
+    assert phis.max() > 0.15  # the knee flexed in swing (12° here; the spring stretched 8 mm)
+    assert np.abs(measured - [length(p) for p in phis]).max() < 1e-6
