@@ -111,6 +111,13 @@ class AmputeeWalkEnv(gym.Env):
     merge every key of every worker's info at every step (measured: the info costs
     17-19 % of one async worker's throughput; flattening it won back 2 %).
 
+    ## Reset
+
+    ``reset(seed=…)`` starts from the model's placed start (its stable passive cycle on
+    its own slope) with ``reset_noise_scale`` noise; ``reset(options={"state": s})``
+    starts from the simulator state ``s`` instead (a gait's section state, say, as the
+    ``powered_gait`` baseline of ``train/evaluate.py`` does), with the same noise.
+
     ## Episode end
 
     - **terminated** on a fall: the hip below ``fall_height`` × leg length, a node that
