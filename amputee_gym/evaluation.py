@@ -86,8 +86,7 @@ def powered_gait_policy(profile: "HipProfile", name: str = "powered_gait") -> Po
             seen["env"] = env
             seen["plus"] = swing_plus(env.sim)
             seen["other"] = {a: b for a in env.foot_names for b in env.foot_names if a != b}
-            missing = set(profile.coeffs) ^ set(env.foot_names)
-            if missing:
+            if set(profile.coeffs) != set(env.foot_names):
                 raise ValueError(f"the gait's profile is for feet {sorted(profile.coeffs)}; the env's model "
                                  f"{env.model_name!r} has feet {env.foot_names}")
         active = env.sim.state.active

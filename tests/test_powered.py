@@ -20,8 +20,7 @@ from amputee_gym.solver.simulator import Simulator
 from amputee_gym.walkers.gait import PoincareMap, find_limit_cycle
 from amputee_gym.env import AmputeeWalkEnv
 from amputee_gym.evaluation import powered_gait_policy
-from amputee_gym.walkers.powered import (MAX_KNEE_FLEXION_RAD, HipProfile, PeriodicGaitProblem, load_gait,
-                                         powered_stride, swing_plus)
+from amputee_gym.walkers.powered import HipProfile, PeriodicGaitProblem, load_gait, powered_stride, swing_plus
 
 GAIT = Path(__file__).resolve().parents[1] / "configs" / "gaits" / "amputee_walker_powered.json"
 
@@ -164,7 +163,7 @@ def test_committed_gait_walks_in_the_env():
     expected = np.cumsum([rec.step_time_s for rec in r.steps] * 2)
     assert len(strikes) == 4
     assert np.abs(np.array(strikes) - expected).max() < 5e-3, (strikes, expected)
-    assert max(r.knee_flexion_rad.values()) <= MAX_KNEE_FLEXION_RAD
+    assert max(r.knee_flexion_rad.values()) <= math.radians(100.0)  # the env's documented limit
     # the search's knee-flexion measure is the env's: an env whose limit is a degree
     # under the flexion the search reports ends the first stride as a fall, one a degree
     # over lets it pass

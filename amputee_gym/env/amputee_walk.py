@@ -17,7 +17,7 @@ from ..solver.hht import Settings, SolverError, active_rows
 from ..solver.simulator import Simulator
 from ..solver.start import correct_positions, project_velocities
 from ..solver.state import State
-from ..walkers.gait import fall_indices
+from ..walkers.gait import FALL_HEIGHT, MAX_KNEE_FLEXION_RAD, fall_indices
 from ..walkers.momentum import angular_momentum
 
 ACTION_MODES = ("hip", "damping", "hip+damping")
@@ -154,8 +154,8 @@ class AmputeeWalkEnv(gym.Env):
                  sim_dt: float = 2e-3, forward_reward_weight: float = 1.0, energy_cost_weight: float = 1.0,
                  alive_bonus: float = 0.1, max_hip_torque: float | None = None,
                  damping_bounds: tuple[float, float] = (0.0, 3000.0), reset_noise_scale: float = 0.002,
-                 randomize: dict[str, float] | None = None, fall_height: float = 0.6,
-                 max_knee_flexion: float = math.radians(100.0), render_mode: str | None = None,
+                 randomize: dict[str, float] | None = None, fall_height: float = FALL_HEIGHT,
+                 max_knee_flexion: float = MAX_KNEE_FLEXION_RAD, render_mode: str | None = None,
                  formulation: str = "reduced", solver: dict[str, Any] | None = None,
                  step_length_reward_weight: float = 0.0, blas_threads: int | None = 1,
                  impact_loss_weight: float = 0.0, lead_reward_weight: float = 0.0):

@@ -15,6 +15,7 @@ period, with the legs swapped; for an asymmetric one a stride of two steps.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
@@ -84,6 +85,12 @@ def hip_height(sim: Simulator, s: State) -> float:
     return float(q[1::3].max())
 
 
+#: the env's fall criteria (AmputeeWalkEnv's defaults, which the powered-gait search
+#: also holds its gaits to): the most knee flexion [rad], the least hip height [leg lengths]
+MAX_KNEE_FLEXION_RAD = math.radians(100.0)
+FALL_HEIGHT = 0.6
+
+
 @dataclass
 class FallIndices:
     """Where the env's fall measures sit in the absolute positions q: per leg with a
@@ -100,6 +107,7 @@ class FallIndices:
 
 
 def fall_indices(model, cs) -> FallIndices:
+    """The :class:`FallIndices` of ``model`` compiled as ``cs``."""
     legs = model.meta.get("legs") or {}
     knees = {leg: (cs.index(model.element(el[0]).nodes[1], "theta"), cs.index(model.element(el[1]).nodes[1], "theta"))
              for leg, el in legs.items() if len(el) >= 2 and hasattr(model.element(el[1]), "la")}

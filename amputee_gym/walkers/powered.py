@@ -64,14 +64,11 @@ import numpy as np
 
 from ..solver.simulator import Simulator
 from ..solver.state import State
-from .gait import GaitError, PoincareMap, fall_indices, walk, with_slope
+from .gait import FALL_HEIGHT, MAX_KNEE_FLEXION_RAD, GaitError, PoincareMap, fall_indices, walk, with_slope
 
 #: the optimisation's constraints (see the module docstring)
 KNEE_MARGIN_S = 0.02
 CLEARANCE_M = 0.003
-#: the env's fall criteria (AmputeeWalkEnv's defaults): knee flexion [rad], hip height [leg lengths]
-MAX_KNEE_FLEXION_RAD = math.radians(100.0)
-FALL_HEIGHT = 0.6
 _WINDOW_BOUNDS_S = (0.25, 1.2)
 _TORQUE_GRID = np.linspace(0.0, 1.0, 21)[1:-1]
 
@@ -160,7 +157,7 @@ def powered_stride(sim: Simulator, pm: PoincareMap, start: State, profile: HipPr
     track = {"t": start.t, "stance": pm.stance_of(start), "seen": 0, "k": 0}
     heights: list[list[tuple[float, float]]] = [[] for _ in range(n_steps)]
     other = {f.name: next(g.name for g in sim.model.feet if g.name != f.name) for f in sim.model.feet}
-    watch = _fall_watch(sim)
+    watch = _FallWatch(sim)
 
     def set_torque(sim: Simulator) -> None:
         for e in sim.events[track["seen"]:]:
@@ -215,7 +212,7 @@ def powered_stride(sim: Simulator, pm: PoincareMap, start: State, profile: HipPr
         lowest_node_m=watch.lowest_node, lowest_hip_m=watch.lowest_hip, steps=res.steps)
 
 
-class _fall_watch:
+class _FallWatch:
     """The extremes of the env's fall measures (:func:`~.gait.fall_indices`) over a
     walk, sampled from absolute positions q."""
 
