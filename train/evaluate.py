@@ -198,14 +198,13 @@ def main(argv: list[str] | None = None) -> int:
             n = horizon_steps(kw, args.seconds)
         except ValueError as e:
             raise SystemExit(f"--seconds: {e}") from None
-        reset_options = None
+        reset_options, env = None, AmputeeWalkEnv(**kw)
         if args.target == "passive":
             policy, name = passive_policy, "passive"
         elif args.target == "pd_hip":
             policy = pd_hip_policy()
             name = policy.__name__
         elif args.target == "powered_gait":
-            env = AmputeeWalkEnv(**kw)
             try:
                 start, profile, _ = load_gait(env.sim, args.gait)
             except (OSError, ValueError, KeyError) as e:
@@ -218,8 +217,7 @@ def main(argv: list[str] | None = None) -> int:
             cf, ce, _ = best_fixed_damping(kw, seeds, action_noise=args.action_noise, max_steps=n)
             policy = fixed_damping_policy(cf, ce)
             name = policy.__name__
-        res = evaluate(AmputeeWalkEnv(**kw), policy, seeds, max_steps=n, action_noise=args.action_noise,
-                       reset_options=reset_options)
+        res = evaluate(env, policy, seeds, max_steps=n, action_noise=args.action_noise, reset_options=reset_options)
         if args.rerun:
             _record(kw, policy, seeds[0], args.rerun, n, reset_options)
     else:
