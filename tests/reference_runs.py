@@ -40,7 +40,8 @@ def make_env(mode: str, weights: dict[str, float]):
 
     import amputee_gym  # noqa: F401  (registers the envs)
 
-    return gym.make("AmputeeWalk-v0", action_mode=mode, reward_weights=dict(weights) or None)
+    kw = {"reward_weights": dict(weights)} if weights else {}
+    return gym.make("AmputeeWalk-v0", action_mode=mode, **kw)
 
 
 def env_rollout(mode: str, weights: dict[str, float], make=make_env) -> dict:
