@@ -200,16 +200,16 @@ def test_impact_term_charges_carnots_energy_loss_of_each_heel_strike():
     env.reset(seed=0)
     sim, cs = env.sim, env.cs
     caught = []
-    impact = sim._impact
+    impact = sim.impact
 
     def spy(s, new_active):
         z, zd_minus, p = s.z.copy(), s.zd.copy(), s.p.copy()
-        out = impact(s, new_active)
+        out, loss = impact(s, new_active)
         dq = cs.phi_jacobian(z, p) @ (out.zd - zd_minus)
         caught.append(0.5 * float(dq @ (cs.masses * dq)))
-        return out
+        return out, loss
 
-    sim._impact = spy
+    sim.impact = spy
     weight = env.total_mass * env.model.gravity
     paid, expected = [], []
     for _ in range(120):

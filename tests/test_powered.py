@@ -64,7 +64,7 @@ def test_positive_swing_torque_swings_the_swing_thigh_forward(sim):
             u = prof.swing_torque(stance, s.t + 1e-3)
             p = s.p.copy()
             p[i_hip] = u if swing == swing_plus(sim) else -u
-            s.p, s._g, s._aux = p, None, None
+            sim.set_params(p)
             sim.step()
         qd = cs.phi_jacobian(sim.state.z, sim.state.p) @ sim.state.zd
         rates.append(qd[theta[swing]] - qd[theta[stance]])

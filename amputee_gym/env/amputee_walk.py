@@ -389,11 +389,7 @@ class AmputeeWalkEnv(gym.Env):
 
     def _q_qd(self) -> tuple[np.ndarray, np.ndarray]:
         """Absolute q and q̇ of the current state (from the step's own aux when it has one)."""
-        s = self.sim.state
-        aux = getattr(s, "_aux", None)
-        if aux is None:
-            aux = self.cs.aux(s.z, s.zd, s.p)
-            s._aux = aux
+        aux = self.sim.aux()
         return aux["q"], aux["qd"]
 
     def _lead(self) -> float:
@@ -459,10 +455,7 @@ class AmputeeWalkEnv(gym.Env):
         x0 = float(self._hip_xy()[0])
         p = s0.p.copy()
         self._apply_action(action, p)
-        if not np.array_equal(p, s0.p):
-            s0.p = p
-            s0._g = None  # the forces changed with the parameters: drop the cached ones
-            s0._aux = None
+        sim.set_params(p)
         e0 = s0.energy
         solver_error = None
         try:
@@ -546,16 +539,12 @@ class AmputeeWalkEnv(gym.Env):
         return {"sim": self.sim.state.copy(), "t_heel": self.t_heel, "distance": self.distance,
                 "energy_spent": self.energy_spent, "heel_strikes": self.heel_strikes,
                 "positive_work": self.positive_work, "hydraulic_work": self.hydraulic_work,
-                "knee_events": self.knee_events, "slope": self.slope, "armed": set(self.sim._armed),
-                "last_stance_x": self.sim._last_stance_x}
+                "knee_events": self.knee_events, "slope": self.slope}
 
     def set_state(self, state: dict[str, Any]) -> np.ndarray:
         """Restore a state from :meth:`get_state` (exactly); returns its observation."""
-        self.sim.state = state["sim"].copy()
-        self.sim.events = []
+        self.sim.set_state(state["sim"])
         self._events_seen = 0
-        self.sim._armed = set(state["armed"])
-        self.sim._last_stance_x = state["last_stance_x"]
         self.t_heel, self.distance = state["t_heel"], state["distance"]
         self.energy_spent, self.heel_strikes = state["energy_spent"], state["heel_strikes"]
         self.knee_events, self.slope = state["knee_events"], state["slope"]

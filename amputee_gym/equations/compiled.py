@@ -69,6 +69,120 @@ def _stderr_progress(name: str) -> Callable[[str], None]:
     return say
 
 
+@dataclass(frozen=True)
+class AuxLayout:
+    """Where the kernels' aux vector keeps its entries: absolute q [m, rad] and q̇
+    (``nq`` each), then V [J], the dissipated, actuator and hydraulic powers [W],
+    then the ``nu`` unilateral functions H and their rates Ḣ."""
+
+    nq: int
+    nu: int
+
+    @property
+    def size(self) -> int:
+        return 2 * self.nq + 4 + 2 * self.nu
+
+    @property
+    def q(self) -> slice:
+        return slice(0, self.nq)
+
+    @property
+    def qd(self) -> slice:
+        return slice(self.nq, 2 * self.nq)
+
+    @property
+    def powers(self) -> slice:
+        """V, P_diss, P_act, P_hyd."""
+        return slice(2 * self.nq, 2 * self.nq + 4)
+
+    @property
+    def H(self) -> slice:
+        return slice(2 * self.nq + 4, 2 * self.nq + 4 + self.nu)
+
+    @property
+    def Hd(self) -> slice:
+        return slice(2 * self.nq + 4 + self.nu, self.size)
+
+
+@dataclass(frozen=True)
+class KernelSettings:
+    """The settings vector of ``hht_step.c``'s ``hht_solve`` and ``hht_run``, by name:
+    step ``h`` [s], HHT ``alpha``, Newton tolerances (as :class:`Settings`), the arming
+    height of a released foot [m] (``hht_run`` only), simplified Newton (factors kept
+    while the corrections contract), and, for ``hht_run``, whether it evaluates the
+    start state's forces and aux itself."""
+
+    h: float
+    alpha: float
+    tol_q: float
+    tol_h: float
+    tol_r: float
+    max_iter: int
+    arm_height_m: float = 0.0
+    simplified: bool = False
+    evaluate_start: bool = False
+
+    def as_array(self) -> np.ndarray:
+        """The 9 entries in the C layout."""
+        return np.array([self.h, self.alpha, self.tol_q, self.tol_h, self.tol_r, float(self.max_iter),
+                         self.arm_height_m, 1.0 if self.simplified else 0.0, 1.0 if self.evaluate_start else 0.0])
+
+
+@dataclass
+class KernelState:
+    """A state as the compiled step reads and writes it: z, ż, z̈, λ, and optionally the
+    generalized force g = f + Bᵀλ [N, N·m], the mass matrix M (n × n) and the raw aux
+    vector (:class:`AuxLayout`) at it."""
+
+    z: np.ndarray
+    zd: np.ndarray
+    zdd: np.ndarray
+    lam: np.ndarray
+    g: np.ndarray | None = None
+    M: np.ndarray | None = None
+    aux: np.ndarray | None = None
+
+
+@dataclass
+class StepResult:
+    """One compiled HHT-Newton step: ``code`` 0 converged, 1 no convergence in
+    ``max_iter``, 2 singular Newton matrix, 3 non-finite residual; the end state (its g,
+    M and aux included, aux as a dictionary of :meth:`CompiledSystem.aux_dict` when
+    converged), the Newton iterations and the final residual."""
+
+    code: int
+    end: KernelState
+    iterations: int
+    residual: float
+    aux: dict | None = None
+
+
+#: ``RunResult.reason``: all steps done; an event check fired; Newton failed
+RUN_DONE, RUN_EVENT, RUN_NEWTON_FAILED = 0, 1, 2
+
+
+@dataclass
+class RunResult:
+    """What ``hht_run`` did: ``done`` steps committed with ``iterations`` Newton
+    iterations in all, the stop ``reason`` (:data:`RUN_DONE`, :data:`RUN_EVENT`,
+    :data:`RUN_NEWTON_FAILED`) and the last residual; ``end`` the state after the last
+    committed step and ``ledger`` its energy ledger [J] (dissipated, actuator work,
+    hydraulic, positive actuator work), both None when no step was done; ``armed`` the
+    feet's armed flags after the run (0/1 per foot); ``trial`` the uncommitted step that
+    fired an event check (reason :data:`RUN_EVENT`); ``start`` the start state's g, M
+    and raw aux when the run evaluated them and did no step."""
+
+    done: int
+    iterations: int
+    reason: int
+    residual: float
+    end: KernelState | None
+    ledger: np.ndarray | None
+    armed: np.ndarray
+    trial: StepResult | None
+    start: KernelState | None
+
+
 @dataclass
 class BuildInfo:
     """How the kernels were obtained: built (with timings [s]) or loaded from cache."""
@@ -128,8 +242,11 @@ class CompiledSystem:
         run.restype = ctypes.c_int
         self._run = run
         n, m, nq, nu = self.n, self.m, self.nq, len(self.unilateral_names)
+        #: where the aux vector keeps its entries
+        self.aux_layout = AuxLayout(nq, nu)
+        na = self.aux_layout.size
         self._dyn_out = np.zeros(4 * n * n + n + m + m * n)
-        self._aux_out = np.zeros(2 * nq + 4 + 2 * nu)
+        self._aux_out = np.zeros(na)
         self._phi_out = np.zeros(nq * n)
         o = self._dyn_out
         k = 0
@@ -154,7 +271,7 @@ class CompiledSystem:
         self._st_in = [np.zeros(nn), np.zeros(nn), np.zeros(nn), np.zeros(nn), np.zeros(nn * nn),
                        np.zeros(max(len(self.param_names), 1)), np.zeros(max(m, 1), dtype=np.int32), np.zeros(8)]
         self._st_out = [np.zeros(nn), np.zeros(nn), np.zeros(nn), np.zeros(max(m, 1)), np.zeros(nn),
-                        np.zeros(nn * nn), np.zeros(2), np.zeros(2 * nq + 4 + 2 * nu)]
+                        np.zeros(nn * nn), np.zeros(2), np.zeros(na)]
         # the compiled step's workspace (dyn outputs and Newton matrix), kept all zero
         # between calls; like the buffers above it makes one CompiledSystem's steps
         # non-reentrant (one thread at a time)
@@ -167,9 +284,9 @@ class CompiledSystem:
         nf = len(self.model.feet)
         self._run_buf = [np.zeros(max(m, 1), dtype=np.int32), np.zeros(9), np.zeros(max(len(self.param_names), 1)),
                          np.zeros(nn), np.zeros(nn), np.zeros(nn), np.zeros(max(m, 1)), np.zeros(nn),
-                         np.zeros(nn * nn), np.zeros(2 * nq + 4 + 2 * nu), np.zeros(4), np.zeros(max(3 * nu, 1)),
+                         np.zeros(nn * nn), np.zeros(na), np.zeros(4), np.zeros(max(3 * nu, 1)),
                          np.zeros(max(4 * nf, 1)), np.zeros(4),
-                         np.zeros(4 * nn + max(m, 1) + nn * nn + 2 * nq + 4 + 2 * nu + 2)]  # the trial
+                         np.zeros(4 * nn + max(m, 1) + nn * nn + na + 2)]  # the trial
         self._run_ptr = [b.ctypes.data for b in self._run_buf]
 
     # ---- parameters --------------------------------------------------------------------
@@ -224,64 +341,54 @@ class CompiledSystem:
         ip = self._in_ptr
         self._fns["dyn"](ip[0], ip[1], ip[2], ip[3], ip[4], self._dyn_ptr)
 
-    def hht_solve(self, z: np.ndarray, zd: np.ndarray, zdd: np.ndarray, g_n: np.ndarray, M_n: np.ndarray,
-                  p: np.ndarray, rows: np.ndarray, settings: tuple, a0: np.ndarray, lam0: np.ndarray):
-        """The compiled HHT-Newton step (``hht_step.c``). ``settings`` is
-        ``(h, alpha, tol_q, tol_h, tol_r, max_iter, unused, simplified)``, the last 1 for
-        simplified Newton (factors kept while the corrections contract), 0 for full. Returns
-        ``(code, z1, zd1, a, lam, g1, M1, iterations, residual, aux)``; code 0 is converged
-        and ``aux`` is :meth:`aux` at the new state."""
+    def hht_solve(self, start: KernelState, p: np.ndarray, rows: np.ndarray, settings: KernelSettings,
+                  a0: np.ndarray, lam0: np.ndarray) -> StepResult:
+        """The compiled HHT-Newton step (``hht_step.c``) from ``start`` (its g and M
+        required) with the constraint rows ``rows``, Newton started from z̈ = ``a0`` and
+        λ = ``lam0``."""
         n, m = self.n, self.m
         i = self._st_in
-        i[0][:n] = z
-        i[1][:n] = zd
-        i[2][:n] = zdd
-        i[3][:n] = g_n
-        i[4][: n * n] = M_n.ravel()
+        i[0][:n] = start.z
+        i[1][:n] = start.zd
+        i[2][:n] = start.zdd
+        i[3][:n] = start.g
+        i[4][: n * n] = start.M.ravel()
         i[5][: len(p)] = p
         na = len(rows)
         i[6][:na] = rows
-        i[7][:] = settings
+        i[7][:] = settings.as_array()[:8]
         o = self._st_out
         o[2][:n] = a0
         o[3][:m] = lam0
         P = self._st_ptr
         code = self._step(P[0], P[1], P[2], P[3], P[4], P[5], P[6], na, P[7], P[8], P[9], P[10], P[11], P[12],
                           P[13], P[14], P[15], P[16])
-        aux = self._aux_dict(o[7].copy()) if code == 0 else None
-        return (code, o[0][:n].copy(), o[1][:n].copy(), o[2][:n].copy(), o[3][:m].copy(), o[4][:n].copy(),
-                o[5][: n * n].reshape(n, n).copy(), int(o[6][0]), float(o[6][1]), aux)
+        raw = o[7].copy()
+        end = KernelState(o[0][:n].copy(), o[1][:n].copy(), o[2][:n].copy(), o[3][:m].copy(), o[4][:n].copy(),
+                          o[5][: n * n].reshape(n, n).copy(), raw)
+        return StepResult(code, end, int(o[6][0]), float(o[6][1]), self.aux_dict(raw) if code == 0 else None)
 
-    def hht_run(self, n_steps: int, rows: np.ndarray, settings: tuple, p: np.ndarray, z: np.ndarray,
-                zd: np.ndarray, zdd: np.ndarray, lam: np.ndarray, g: np.ndarray, Mn: np.ndarray, aux: np.ndarray,
-                ledger: np.ndarray, uni: np.ndarray, feet: np.ndarray):
-        """Up to ``n_steps`` event-free compiled steps (``hht_step.c::hht_run``) from the
-        state (z, ż, z̈, λ, generalized force g, mass matrix M, raw aux, energy ledger);
-        the inputs are not modified.
-
-        Returns (steps done, Newton iterations, stop reason, residual, new state, feet
-        armed, trial, start): the new state is None when no step was done, else fresh
-        arrays (z, ż, z̈, λ, g, M (n × n), aux, ledger); ``feet armed`` the foot flags' armed
-        column after the run (0/1 per foot); ``trial``, when an event check fired
-        (reason 1), the uncommitted step that fired it as (z, ż, z̈, λ, g, M, aux,
-        iterations, residual), else None. ``settings`` as :meth:`hht_solve`'s, plus a
-        ninth entry: 1 to evaluate the start state's g, M and aux in C (``g``, ``Mn`` and
-        ``aux`` are then ignored and may be None; ``start`` is then what was evaluated,
-        (g, M, aux), when no step was done, for the caller's event logic; else None)."""
+    def hht_run(self, n_steps: int, rows: np.ndarray, settings: KernelSettings, p: np.ndarray, start: KernelState,
+                ledger: np.ndarray, uni: np.ndarray, feet: np.ndarray) -> RunResult:
+        """Up to ``n_steps`` event-free compiled steps (``hht_step.c::hht_run``) from
+        ``start`` with the energy ledger ``ledger`` [J]; the inputs are not modified.
+        ``start``'s g, M and aux are read unless ``settings.evaluate_start``. ``uni`` and
+        ``feet`` are the event checks' flags (per unilateral [mode, sign, row], per foot
+        [mode, y index, y row, armed]; see ``hht_step.c``)."""
         n, m = self.n, self.m
         B = self._run_buf
         na = len(rows)
         B[0][:na] = rows
-        B[1][:] = settings
+        B[1][:] = settings.as_array()
         B[2][: len(p)] = p
-        B[3][:n] = z
-        B[4][:n] = zd
-        B[5][:n] = zdd
-        B[6][:m] = lam
-        if not settings[8]:
-            B[7][:n] = g
-            B[8][: n * n] = Mn.ravel()
-            B[9][:] = aux
+        B[3][:n] = start.z
+        B[4][:n] = start.zd
+        B[5][:n] = start.zdd
+        B[6][:m] = start.lam
+        if not settings.evaluate_start:
+            B[7][:n] = start.g
+            B[8][: n * n] = start.M.ravel()
+            B[9][:] = start.aux
         B[10][:] = ledger
         B[11][: len(uni)] = uni
         B[12][: len(feet)] = feet
@@ -290,21 +397,27 @@ class CompiledSystem:
                   len(uni) // 3, P[11], len(feet) // 4, P[12], P[13], self._st_ptr[-1], P[14])
         info = B[13]
         done, reason = int(info[0]), int(info[2])
-        new = start = None
-        if settings[8] and not done:  # the start state's evaluation, for the event logic
-            start = (B[7][:n].copy(), B[8][: n * n].reshape(n, n).copy(), B[9].copy())
+        end = evaluated = None
+        ledger_out = None
+        if settings.evaluate_start and not done:  # the start state's evaluation, for the event logic
+            evaluated = KernelState(start.z, start.zd, start.zdd, start.lam, B[7][:n].copy(),
+                                    B[8][: n * n].reshape(n, n).copy(), B[9].copy())
         if done:
-            new = (B[3][:n].copy(), B[4][:n].copy(), B[5][:n].copy(), B[6][:m].copy(), B[7][:n].copy(),
-                   B[8][: n * n].reshape(n, n).copy(), B[9].copy(), B[10].copy())
+            end = KernelState(B[3][:n].copy(), B[4][:n].copy(), B[5][:n].copy(), B[6][:m].copy(), B[7][:n].copy(),
+                              B[8][: n * n].reshape(n, n).copy(), B[9].copy())
+            ledger_out = B[10].copy()
         trial = None
-        if reason == 1:
+        if reason == RUN_EVENT:
             t = B[14]
             k = 3 * n + m + n + n * n
-            na_ = len(B[9])
-            trial = (t[:n].copy(), t[n:2 * n].copy(), t[2 * n:3 * n].copy(), t[3 * n:3 * n + m].copy(),
-                     t[3 * n + m:4 * n + m].copy(), t[4 * n + m:k].reshape(n, n).copy(), t[k:k + na_].copy(),
-                     int(t[k + na_]), float(t[k + na_ + 1]))
-        return done, int(info[1]), reason, float(info[3]), new, B[12][3:len(feet):4].copy(), trial, start
+            nx = self.aux_layout.size
+            raw = t[k:k + nx].copy()
+            trial = StepResult(0, KernelState(t[:n].copy(), t[n:2 * n].copy(), t[2 * n:3 * n].copy(),
+                                              t[3 * n:3 * n + m].copy(), t[3 * n + m:4 * n + m].copy(),
+                                              t[4 * n + m:k].reshape(n, n).copy(), raw),
+                               int(t[k + nx]), float(t[k + nx + 1]), self.aux_dict(raw))
+        return RunResult(done, int(info[1]), reason, float(info[3]), end, ledger_out, B[12][3:len(feet):4].copy(),
+                         trial, evaluated)
 
     def state_forces(self, z: np.ndarray, zd: np.ndarray, zdd: np.ndarray, lam: np.ndarray,
                      p: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict]:
@@ -319,7 +432,7 @@ class CompiledSystem:
         B[2][: len(p)] = p
         P = self._run_ptr
         self._state_forces(P[3], P[4], P[5], P[6], P[2], P[7], P[8], P[9], self._st_ptr[-1])
-        return B[7][:n].copy(), B[8][: n * n].reshape(n, n).copy(), self._aux_dict(B[9].copy())
+        return B[7][:n].copy(), B[8][: n * n].reshape(n, n).copy(), self.aux_dict(B[9].copy())
 
     def aux(self, z: np.ndarray, zd: np.ndarray, p: np.ndarray) -> dict[str, np.ndarray | float]:
         """Absolute q [m, rad], q̇, V [J], dissipated power [W], actuator power [W],
@@ -330,16 +443,16 @@ class CompiledSystem:
         b[4][: len(p)] = p
         ip = self._in_ptr
         self._fns["aux"](ip[0], ip[1], ip[4], self._aux_ptr)
-        return self._aux_dict(self._aux_out.copy())
+        return self.aux_dict(self._aux_out.copy())
 
-    def _aux_dict(self, o: np.ndarray) -> dict[str, np.ndarray | float]:
+    def aux_dict(self, o: np.ndarray) -> dict[str, np.ndarray | float]:
         """The aux dictionary over a raw aux vector ``o``, which it keeps as ``"raw"``:
         its arrays are views of ``o``, so ``o`` must be a fresh array owned by the caller."""
-        nq, nu = self.nq, len(self.unilateral_names)
-        V, P_diss, P_act, P_hyd = o[2 * nq:2 * nq + 4].tolist()
+        L = self.aux_layout
+        V, P_diss, P_act, P_hyd = o[L.powers].tolist()
         return {
-            "q": o[:nq], "qd": o[nq:2 * nq], "V": V, "P_diss": P_diss, "P_act": P_act, "P_hyd": P_hyd,
-            "H": o[2 * nq + 4:2 * nq + 4 + nu], "Hd": o[2 * nq + 4 + nu:], "raw": o,
+            "q": o[L.q], "qd": o[L.qd], "V": V, "P_diss": P_diss, "P_act": P_act, "P_hyd": P_hyd,
+            "H": o[L.H], "Hd": o[L.Hd], "raw": o,
         }
 
     def positions(self, z: np.ndarray, p: np.ndarray) -> np.ndarray:
@@ -387,7 +500,7 @@ def _build(model: Model, formulation: str, out_dir: Path, say: Callable[[str], N
     dyn_out = list(sysm.M) + list(sysm.f) + list(sysm.Ct) + list(sysm.Kf) + list(sysm.Km) + list(sysm.h) + list(sysm.B)
     nq = len(sysm.phi)
     src = (f"#define NZ {n}\n#define NM {len(sysm.rows)}\n"
-           f"#define NAUX {2 * nq + 4 + 2 * len(model.unilateral)}\n\n")
+           f"#define NAUX {AuxLayout(nq, len(model.unilateral)).size}\n\n")
     newton = [sp.sympify(a) != 0 or sp.sympify(b) != 0 or sp.sympify(c) != 0 or sp.sympify(d) != 0
               for a, b, c, d in zip(sysm.M, sysm.Ct, sysm.Kf, sysm.Km)]
     src += codegen.sparsity_pattern("MPAT", list(sysm.M), n)

@@ -1,7 +1,10 @@
 """The simulator: HHT steps, step cuts, unilateral constraints, foot contact, energy.
 
-One :class:`Simulator` wraps one compiled model. Its :class:`State` is the only thing
-a step changes; it can be copied, saved and restored.
+One :class:`Simulator` wraps one compiled model (the equations and the settings, which
+a step never changes). Its :class:`State` holds everything a step depends on and is
+the only thing a step changes: the contact bookkeeping and the cached kernel outputs
+included, so that it can be copied, pickled, saved and restored with no special cases.
+The simulator keeps only outputs beside it: the event log and the Newton statistics.
 
 Events within a step (all located in time, then the step is redone up to them):
 
@@ -20,12 +23,20 @@ Events within a step (all located in time, then the step is redone up to them):
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
-from ..equations.compiled import CompiledSystem, compile_model
+from ..equations.compiled import (
+    RUN_DONE,
+    RUN_EVENT,
+    CompiledSystem,
+    KernelSettings,
+    KernelState,
+    StepResult,
+    compile_model,
+)
 from ..model.model import Model
 from ..model.placing import initial_velocity_guess, place
 from .hht import (
@@ -39,7 +50,7 @@ from .hht import (
     hht_step,
 )
 from .start import consistent_accelerations, correct_positions, plastic_impact, project_velocities
-from .state import EnergyLedger, State
+from .state import ContactBookkeeping, EnergyLedger, State
 
 
 @dataclass
@@ -110,9 +121,6 @@ class Simulator:
         self._uni = list(self.model.unilateral)
         self._feet = [pin for pin in self.model.feet]
         self._foot_xy = {pin.name: (cs.index(pin.node, "x"), cs.index(pin.node, "y")) for pin in self._feet}
-        self.scuffs = 0
-        self._armed: set[str] = set()
-        self._last_stance_x = -np.inf
         self._run_flags: dict = {}  # (active set, armed feet) -> hht_run's event-check arrays
 
     # ------------------------------------------------------------------------------
@@ -158,16 +166,66 @@ class Simulator:
         return s
 
     def reset(self, state: State | None = None, **kw: Any) -> State:
-        """Start from ``state`` (copied) or from the model's placed start state."""
-        self.state = state.copy() if state is not None else self.initial_state(**kw)
+        """Start a run from ``state`` (copied) or from the model's placed start state
+        (``kw`` as :meth:`initial_state`). The contact bookkeeping starts afresh: no foot
+        armed, no scuffs, the pinned foot as the last stance. The event log and the
+        statistics are cleared."""
+        s = state.copy() if state is not None else self.initial_state(**kw)
+        q = self.cs.positions(s.z, s.p)
+        xs = [q[self._foot_xy[f.name][0]] for f in self._feet if f.name in s.active]
+        s.contact = ContactBookkeeping(frozenset(), max(xs) if xs else -np.inf, 0)
+        self.state = s
         self.events = []
-        self.scuffs = 0
         self.stats = StepStats()
-        self._armed = set()
-        q = self.cs.positions(self.state.z, self.state.p)
-        xs = [q[self._foot_xy[f.name][0]] for f in self._feet if f.name in self.state.active]
-        self._last_stance_x = max(xs) if xs else -np.inf
         return self.state
+
+    def set_state(self, state: State) -> State:
+        """Continue from ``state`` (copied) exactly as it is, contact bookkeeping
+        included (a state from :meth:`get_state`, say). The event log is cleared."""
+        self.state = state.copy()
+        self.events = []
+        return self.state
+
+    def get_state(self) -> State:
+        """A copy of the current state."""
+        if self.state is None:
+            raise RuntimeError("call reset() before get_state()")
+        return self.state.copy()
+
+    def set_params(self, p: np.ndarray) -> None:
+        """Set the current state's runtime parameters [SI units, as ``cs.param_names``];
+        the cached kernel outputs are dropped when anything changed."""
+        s = self.state
+        if s is None:
+            raise RuntimeError("call reset() before set_params()")
+        p = np.asarray(p, dtype=float)
+        if p.shape != s.p.shape:
+            raise ValueError(f"parameter vector has shape {p.shape}; the model {self.model.name!r} has "
+                             f"{s.p.shape[0]} parameters ({', '.join(self.cs.param_names)})")
+        if not np.array_equal(p, s.p):
+            s.p = p
+            s.clear_cache()
+
+    def aux(self, s: State | None = None) -> dict[str, Any]:
+        """The kernel outputs at ``s`` (default: the current state): absolute q [m, rad],
+        q̇, V [J], powers [W], unilateral H and Ḣ; from the state's cache when it has
+        them, else evaluated and cached."""
+        s = self.state if s is None else s
+        if s.aux is None:
+            s.aux = self.cs.aux(s.z, s.zd, s.p)
+        return s.aux
+
+    @property
+    def scuffs(self) -> int:
+        """Swing-foot scuffs since the last :meth:`reset` (see :class:`ContactBookkeeping`)."""
+        return self.state.contact.scuffs if self.state is not None else 0
+
+    def foot_indices(self, foot: str) -> tuple[int, int]:
+        """Indices of foot pin ``foot``'s node x and y in the absolute coordinates q."""
+        try:
+            return self._foot_xy[foot]
+        except KeyError:
+            raise KeyError(f"no foot named {foot!r}; feet are {sorted(self._foot_xy)}") from None
 
     # ------------------------------------------------------------------------------
     # energies
@@ -195,24 +253,24 @@ class Simulator:
     def _trial(self, s: State, h: float) -> tuple[State, int]:
         """One HHT step with the active set of ``s``, plus the energy ledger update."""
         rows = active_rows(self.cs, s.active)
-        g_n = getattr(s, "_g", None)
+        g_n = s.forces
         if g_n is None:
             g_n = generalized_force(self.cs, s)
         if self.compiled_step:
             st = self.settings
             lam0 = np.zeros(self.cs.m)
             lam0[rows] = s.lam[rows]
-            code, z1, zd1, a, lam, g1, M1, iters, res, a1 = self.cs.hht_solve(
-                s.z, s.zd, s.zdd, g_n[0], g_n[1], s.p, rows,
-                (h, st.alpha, st.tol_q, st.tol_h, st.tol_r, st.max_iter, 0.0, self._simplified), s.zdd, lam0)
-            if code != 0:
+            r = self.cs.hht_solve(KernelState(s.z, s.zd, s.zdd, s.lam, g_n[0], g_n[1]), s.p, rows,
+                                  self._kernel_settings(h), s.zdd, lam0)
+            iters, res = r.iterations, r.residual
+            if r.code != 0:
                 raise _NoConvergence(res, {1: f"no convergence in {st.max_iter} iterations",
-                                           2: "singular Newton matrix", 3: "non-finite residual"}[code])
-            s1 = State(s.t + h, z1, zd1, a, lam, s.p, s.active, s.energy, s.steps + 1)
-            s1._g = (g1, M1)  # type: ignore[attr-defined]
+                                           2: "singular Newton matrix", 3: "non-finite residual"}[r.code])
+            s1 = self._state_after(s, r, h)
+            a1 = r.aux
         else:
             s1, iters, res = hht_step(self.cs, self.settings, s, h, rows, g_n)
-            s1._g = generalized_force_current(self.cs, s1)  # type: ignore[attr-defined]
+            s1.forces = generalized_force_current(self.cs, s1)
             a1 = self.cs.aux(s1.z, s1.zd, s1.p)
         return self._finish_trial(s, s1, h, a1, res), iters
 
@@ -220,7 +278,7 @@ class Simulator:
         """A solved step's energy ledger (trapezoidal work of the dissipation and
         actuator powers from ``s`` to ``s1``) and cached aux."""
         self.stats.worst_residual = max(self.stats.worst_residual, res)
-        a0 = getattr(s, "_aux", None) or self.cs.aux(s.z, s.zd, s.p)
+        a0 = s.aux if s.aux is not None else self.cs.aux(s.z, s.zd, s.p)
         e = s.energy.copy()
         e.dissipated += 0.5 * h * (a0["P_diss"] + a1["P_diss"])
         wa = 0.5 * h * (a0["P_act"] + a1["P_act"])
@@ -230,8 +288,8 @@ class Simulator:
             e.positive_actuator_work += wa
         s1.energy = e
         s1.p = s.p.copy()
-        s1._aux = a1  # type: ignore[attr-defined]
-        s._aux = a0  # type: ignore[attr-defined]
+        s1.aux = a1
+        s.aux = a0
         return s1
 
     def _solve_cut(self, s: State, h: float) -> tuple[State, float]:
@@ -282,13 +340,23 @@ class Simulator:
         self.state = s
         return s
 
-    @property
-    def _simplified(self) -> float:
-        """1.0 when the compiled step runs simplified Newton (``Settings.newton``)."""
-        return 1.0 if self.settings.simplified_for(self.cs.n + self.cs.m) else 0.0
+    def _kernel_settings(self, h: float, evaluate_start: bool = False) -> KernelSettings:
+        """The compiled step's settings for a step of ``h`` [s]."""
+        st = self.settings
+        return KernelSettings(h, st.alpha, st.tol_q, st.tol_h, st.tol_r, st.max_iter, self.model.arm_height,
+                              st.simplified_for(self.cs.n + self.cs.m), evaluate_start)
 
-    def _event_flags(self, active: frozenset[str]) -> tuple[np.ndarray, np.ndarray]:
-        """The event checks of hht_run for an active set (and the current armed feet):
+    @staticmethod
+    def _state_after(s: State, r: StepResult, h: float) -> State:
+        """The state at the end of the compiled step ``r`` of length ``h`` [s] from ``s``
+        (its energy ledger still that of ``s``)."""
+        e = r.end
+        s1 = State(s.t + h, e.z, e.zd, e.zdd, e.lam, s.p, s.active, s.energy, s.steps + 1, s.contact)
+        s1.forces = (e.g, e.M)
+        return s1
+
+    def _event_flags(self, active: frozenset[str], armed: frozenset[str]) -> tuple[np.ndarray, np.ndarray]:
+        """The event checks of hht_run for an active set and the armed feet:
         per unilateral [mode, sign, row], per foot [mode, y index, y row, armed]."""
         cs = self.cs
         uni = []
@@ -305,7 +373,7 @@ class Simulator:
         feet = []
         for f in self._feet:
             ry = cs.pin_rows[f.name][f.coords.index("y")] if "y" in f.coords else -1
-            feet += [1 if f.name in active else 0, self._foot_xy[f.name][1], ry, 1 if f.name in self._armed else 0]
+            feet += [1 if f.name in active else 0, self._foot_xy[f.name][1], ry, 1 if f.name in armed else 0]
         return np.array(uni, dtype=float), np.array(feet, dtype=float)
 
     def advance(self, n_steps: int) -> State:
@@ -317,58 +385,54 @@ class Simulator:
                 self.step()
             return self.state
         cs, st = self.cs, self.settings
-        settings = (st.dt, st.alpha, st.tol_q, st.tol_h, st.tol_r, st.max_iter, self.model.arm_height,
-                    self._simplified)
         left = int(n_steps)
         while left > 0:
             s = self.state
-            g = getattr(s, "_g", None)
-            aux = getattr(s, "_aux", None)
             # after new parameters (an action) hht_run evaluates the start state itself
-            evaluate_start = g is None or aux is None or "raw" not in aux
-            gv, Mn, raw = (None, None, None) if evaluate_start else (g[0], g[1], aux["raw"])
+            evaluate_start = s.forces is None or s.aux is None or "raw" not in s.aux
+            start = KernelState(s.z, s.zd, s.zdd, s.lam)
+            if not evaluate_start:
+                start.g, start.M, start.aux = s.forces[0], s.forces[1], s.aux["raw"]
             e = s.energy
             ledger = (e.dissipated, e.actuator_work, e.hydraulic, e.positive_actuator_work)
-            key = (s.active, frozenset(self._armed))
+            key = (s.active, s.contact.armed)
             flags = self._run_flags.get(key)
             if flags is None:
-                flags = self._run_flags[key] = self._event_flags(s.active)
-            done, iters, reason, res, new, armed, trial, start = cs.hht_run(
-                left, active_rows(cs, s.active), settings + (1.0 if evaluate_start else 0.0,), s.p, s.z, s.zd,
-                s.zdd, s.lam, gv, Mn, raw, ledger, flags[0], flags[1])
-            if start is not None:  # no step done: the event logic below starts from s
-                g0, M0, raw0 = start
-                s._g = (g0, M0)  # type: ignore[attr-defined]
-                s._aux = cs._aux_dict(raw0)  # type: ignore[attr-defined]
-            for f, on in zip(self._feet, armed):  # feet that hht_run armed on their way up
-                if on and f.name not in self._armed:
-                    self._armed.add(f.name)
-            if done:
-                z, zd, zdd, lam, gv, Mn, raw, led = new
+                flags = self._run_flags[key] = self._event_flags(s.active, s.contact.armed)
+            run = cs.hht_run(left, active_rows(cs, s.active), self._kernel_settings(st.dt, evaluate_start), s.p,
+                             start, ledger, flags[0], flags[1])
+            if run.start is not None:  # no step done: the event logic below starts from s
+                s.forces = (run.start.g, run.start.M)
+                s.aux = cs.aux_dict(run.start.aux)
+            # feet that hht_run armed on their way up
+            now_armed = s.contact.armed | {f.name for f, on in zip(self._feet, run.armed) if on}
+            contact = s.contact if now_armed == s.contact.armed else replace(s.contact, armed=now_armed)
+            s.contact = contact
+            if run.done:
+                end = run.end
                 en = e.copy()
-                en.dissipated, en.actuator_work, en.hydraulic, en.positive_actuator_work = (float(x) for x in led)
+                en.dissipated, en.actuator_work, en.hydraulic, en.positive_actuator_work = \
+                    (float(x) for x in run.ledger)
                 t = s.t
-                for _ in range(done):  # summed step by step, as step() does
+                for _ in range(run.done):  # summed step by step, as step() does
                     t += st.dt
-                s1 = State(t, z, zd, zdd, lam, s.p, s.active, en, s.steps + done)
-                s1._g = (gv, Mn)  # type: ignore[attr-defined]
-                s1._aux = cs._aux_dict(raw)  # type: ignore[attr-defined]
+                s1 = State(t, end.z, end.zd, end.zdd, end.lam, s.p, s.active, en, s.steps + run.done, contact)
+                s1.forces = (end.g, end.M)
+                s1.aux = cs.aux_dict(end.aux)
                 self.state = s1
-                self.stats.iterations += iters
-                self.stats.solves += done
-                self.stats.history.extend([iters / done] * done)
-                left -= done
-            if left > 0 and reason != 0:
+                self.stats.iterations += run.iterations
+                self.stats.solves += run.done
+                self.stats.history.extend([run.iterations / run.done] * run.done)
+                left -= run.done
+            if left > 0 and run.reason != RUN_DONE:
                 first = None
-                if reason == 1:  # the step that fired, as _trial would have solved it
+                if run.reason == RUN_EVENT:  # the step that fired, as _trial would have solved it
                     s = self.state
-                    z1, zd1, a, lam, g1, M1, raw1, it1, res1 = trial
-                    first = State(s.t + st.dt, z1, zd1, a, lam, s.p, s.active, s.energy, s.steps + 1)
-                    first._g = (g1, M1)  # type: ignore[attr-defined]
-                    first = self._finish_trial(s, first, st.dt, cs._aux_dict(raw1), res1)
-                    self.stats.iterations += it1
+                    tr = run.trial
+                    first = self._finish_trial(s, self._state_after(s, tr, st.dt), st.dt, tr.aux, tr.residual)
+                    self.stats.iterations += tr.iterations
                     self.stats.solves += 1
-                    self.stats.history.append(it1)
+                    self.stats.history.append(tr.iterations)
                 self.step(_first=first)
                 left -= 1
         return self.state
@@ -398,7 +462,7 @@ class Simulator:
             # kept off the bracket's ends (a margin small against the estimates' error)
             tm = min(max(tm, lo + 1e-6 * (hi - lo)), hi - 1e-6 * (hi - lo)) if hi - lo > 1e-14 else hi
             s_m, tm = self._solve_cut(s, tm)
-            fm, dm = fn(s_m._aux)  # type: ignore[attr-defined]
+            fm, dm = fn(s_m.aux)
             best = (s_m, tm)
             if abs(fm) <= self.settings.event_tol:
                 break
@@ -411,7 +475,12 @@ class Simulator:
         return best
 
     def _handle_events(self, s: State, s1: State, h: float) -> State:
-        a0, a1 = s._aux, s1._aux  # type: ignore[attr-defined]
+        """The state that follows ``s`` over the trial step ``s1`` of length ``h`` [s]:
+        ``s1`` itself, or the state at the earliest located event after its handling.
+        Feet that rose above the arm height in ``s1`` are armed, and scuffs counted,
+        whichever state follows."""
+        a0, a1 = s.aux, s1.aux
+        armed, scuffs = s.contact.armed, s.contact.scuffs
         cands: list[tuple[float, str, int]] = []  # (fraction, kind, index)
         for k, u in enumerate(self._uni):
             if u.name in s.active:
@@ -420,21 +489,23 @@ class Simulator:
             if v0 <= 0 < v1:
                 cands.append((v0 / (v0 - v1), "unilateral", k))
         stance = [f for f in self._feet if f.name in s.active]
-        stance_x = max((a1["q"][self._foot_xy[f.name][0]] for f in stance), default=self._last_stance_x)
+        stance_x = max((a1["q"][self._foot_xy[f.name][0]] for f in stance), default=s.contact.last_stance_x)
         for k, foot in enumerate(self._feet):
             if foot.name in s.active:
                 continue
             ix, iy = self._foot_xy[foot.name]
             y0, y1 = a0["q"][iy], a1["q"][iy]
-            if y1 > self.model.arm_height:
-                self._armed.add(foot.name)
+            if y1 > self.model.arm_height and foot.name not in armed:
+                armed = armed | {foot.name}
             if y0 >= 0 > y1:
                 ahead = a1["q"][ix] - stance_x >= self.model.min_step_length
-                if a1["qd"][iy] < 0 and ahead and foot.name in self._armed:
+                if a1["qd"][iy] < 0 and ahead and foot.name in armed:
                     cands.append((y0 / (y0 - y1), "heel", k))
                 else:
-                    self.scuffs += 1
+                    scuffs += 1
                     self.events.append(Event(s1.t, "scuff", foot.name, {"x": float(a1["q"][ix])}))
+        contact = s.contact if (armed, scuffs) == (s.contact.armed, s.contact.scuffs) else \
+            replace(s.contact, armed=armed, scuffs=scuffs)
         if cands:
             frac, kind, k = min(cands)
             if kind == "unilateral":
@@ -442,17 +513,25 @@ class Simulator:
                 sg = -u.sign
                 fn = lambda a: (sg * float(a["H"][k]), sg * float(a["Hd"][k]))  # noqa: E731
                 s_e, _ = self._locate(s, h, fn, fn(a0), fn(a1))
+                s_e.contact = contact
                 return self._activate_unilateral(s_e, u)
             foot = self._feet[k]
             iy = self._foot_xy[foot.name][1]
             fn = lambda a: (-float(a["q"][iy]), -float(a["qd"][iy]))  # noqa: E731
             s_e, _ = self._locate(s, h, fn, fn(a0), fn(a1))
+            s_e.contact = contact
             return self.heel_strike(s_e, foot.name)
-        return self._end_of_step_checks(s, s1, h)
+        s1.contact = contact
+        out = self._end_of_step_checks(s, s1, h)
+        out.contact = contact
+        return out
 
     def _end_of_step_checks(self, s: State, s1: State, h: float) -> State:
+        """Releases at the end of a step with no activation: penalty stops that open,
+        multiplier constraints whose λ changes sign, feet whose normal force turns
+        tensile. Returns ``s1`` or the state after the release."""
         cs = self.cs
-        a0, a1 = s._aux, s1._aux  # type: ignore[attr-defined]
+        a0, a1 = s.aux, s1.aux
         for k, u in enumerate(self._uni):
             if u.name not in s.active:
                 continue
@@ -465,9 +544,9 @@ class Simulator:
                     off = s.copy()
                     off.active = s.active - {u.name}
                     off.p[cs.param(f"{u.name}.active")] = 0.0
-                    off._aux = cs.aux(off.z, off.zd, off.p)  # type: ignore[attr-defined]
+                    off.aux = cs.aux(off.z, off.zd, off.p)
                     s_off, _ = self._solve_cut(off, h)
-                    if self._violation(s_off._aux, k) > 0:  # type: ignore[attr-defined]
+                    if self._violation(s_off.aux, k) > 0:
                         continue  # still violated: keep the active result
                     released = 0.5 * u.K * H0 ** 2  # the penalty spring's energy at t
                     s_off.energy.penalty_release += released
@@ -481,7 +560,7 @@ class Simulator:
                     s2 = s1.copy()
                     s2.active = s1.active - {u.name}
                     s2.lam[i] = 0.0
-                    s2._aux = a1  # type: ignore[attr-defined]
+                    s2.aux = a1
                     self.events.append(Event(s2.t, "constraint_off", u.name, {"lambda": float(s1.lam[i])}))
                     return self._reconsistent(s2)
         for foot in self._feet:
@@ -494,7 +573,7 @@ class Simulator:
                 s2.active = s1.active - {foot.name}
                 for i in cs.pin_rows[foot.name]:
                     s2.lam[i] = 0.0
-                s2._aux = a1  # type: ignore[attr-defined]
+                s2.aux = a1
                 self.events.append(Event(s2.t, "lift_off", foot.name, {"normal_force_N": float(-s1.lam[i_y])}))
                 return self._reconsistent(s2)
         return s1
@@ -507,7 +586,7 @@ class Simulator:
         # f = −violation: negative while the stop is closed, zero where it opens
         fn = lambda a: (sg * float(a["H"][k]), sg * float(a["Hd"][k]))  # noqa: E731
         s_e, _ = self._locate(s, h, fn, fn(a0), fn(a1))
-        H_e = float(s_e._aux["H"][k])  # type: ignore[attr-defined]
+        H_e = float(s_e.aux["H"][k])
         off = s_e.copy()
         off.active = s_e.active - {u.name}
         off.p[self.cs.param(f"{u.name}.active")] = 0.0
@@ -520,7 +599,8 @@ class Simulator:
         """Recompute q̈ and λ for a new active set (the velocities are kept)."""
         rows = active_rows(self.cs, s.active)
         s.zdd, s.lam = consistent_accelerations(self.cs, s.z, s.zd, s.p, rows)
-        s._aux = self.cs.aux(s.z, s.zd, s.p)  # type: ignore[attr-defined]
+        s.forces = None
+        s.aux = self.cs.aux(s.z, s.zd, s.p)
         return s
 
     def _activate_unilateral(self, s: State, u) -> State:
@@ -531,9 +611,11 @@ class Simulator:
             self.events.append(Event(s.t, "knee_stop_on", u.name))
             return self._reconsistent(s)
         self.events.append(Event(s.t, "constraint_on", u.name))
-        return self._impact(s, s.active)
+        return self.impact(s, s.active)[0]
 
-    def _impact(self, s: State, new_active: frozenset[str]) -> State:
+    def impact(self, s: State, new_active: frozenset[str]) -> tuple[State, float]:
+        """The plastic impact onto the active set ``new_active``; returns the state after
+        it and the kinetic energy it took [J]."""
         cs = self.cs
         rows = active_rows(cs, new_active)
         cs.evaluate(s.z, s.zd, s.zdd, s.lam, s.p)
@@ -545,8 +627,7 @@ class Simulator:
         s.active = frozenset(new_active)
         s.energy = s.energy.copy()
         s.energy.impact_loss += T_minus - T_plus
-        self._last_impact_loss = T_minus - T_plus
-        return self._reconsistent(s)
+        return self._reconsistent(s), T_minus - T_plus
 
     def _engaged_stop_rows(self, s: State) -> np.ndarray:
         """Velocity rows Ḣ = c·Φ ż of the engaged penalty stops: a stiff stop that is
@@ -576,11 +657,11 @@ class Simulator:
             s.p[cs.param(f"{foot}.{c}")] = q[cs.index(pin.node, c)]
         others = {f.name for f in self._feet if f.name != foot}
         new_active = (s.active - others) | {foot}
-        self._armed -= {foot} | others
-        self._last_stance_x = float(q[cs.index(pin.node, "x")])
+        s.contact = replace(s.contact, armed=s.contact.armed - ({foot} | others),
+                            last_stance_x=float(q[cs.index(pin.node, "x")]))
         # the impact acts on the walker as it is (knees locked); constraints released
         # with the trailing foot are let go afterwards, with no velocity jump
-        s = self._impact(s, frozenset(new_active))
+        s, impact_loss = self.impact(s, frozenset(new_active))
         released = {u.name for u in self._uni if u.release_with in others and u.name in s.active}
         if released:
             s.active = s.active - released
@@ -591,7 +672,7 @@ class Simulator:
             for name in sorted(released):
                 self.events.append(Event(s.t, "knee_release", name))
         self.events.append(Event(s.t, "heel_strike", foot, {
-            "x": float(q[cs.index(pin.node, "x")]), "impact_energy_loss_J": float(self._last_impact_loss)},
+            "x": float(q[cs.index(pin.node, "x")]), "impact_energy_loss_J": float(impact_loss)},
             state=s.copy()))
         return s
 

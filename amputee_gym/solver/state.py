@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -34,15 +35,39 @@ class EnergyLedger:
         return self.dissipated + self.impact_loss + self.penalty_release
 
 
+@dataclass(frozen=True)
+class ContactBookkeeping:
+    """The hybrid walker's discrete state, which the event logic reads and writes.
+
+    ``armed``: the released feet that have risen above ``Model.arm_height`` and may
+    strike again; ``last_stance_x`` [m]: where the last stance foot was pinned, the
+    reference for ``Model.min_step_length`` while no foot is pinned; ``scuffs``: swing
+    feet that dipped below the ground without a heel strike, counted since the start.
+    Immutable, so states share it safely (Drake keeps such data as discrete and
+    abstract state in its ``Context``)."""
+
+    armed: frozenset[str] = frozenset()
+    last_stance_x: float = -np.inf
+    scuffs: int = 0
+
+
 @dataclass
 class State:
-    """q (as z), q̇, q̈, λ, t, the active constraint set and the runtime parameters.
+    """Everything a step depends on: q (as z), q̇, q̈, λ, t, the active constraint set,
+    the runtime parameters, the energy ledger and the contact bookkeeping.
 
     ``z`` [m, rad], ``zd`` [m/s, rad/s], ``zdd`` [m/s², rad/s²]; ``lam`` holds one
     multiplier per constraint row (0 for inactive rows); ``t`` [s]. ``active`` names
     the active foot pins / fixin blocks and unilateral constraints. ``p`` is the
     runtime parameter vector (gravity, pin targets, penalty flags, damping, actuator
-    values), so that a saved state replays exactly.
+    values), so that a saved state replays exactly. ``contact`` is the walker's
+    discrete event state (:class:`ContactBookkeeping`).
+
+    ``forces`` and ``aux`` are a declared cache of the compiled kernels' outputs at this
+    state (``forces``: ((f + Bᵀλ) [N, N·m], M); ``aux``: the dictionary of
+    :meth:`CompiledSystem.aux`). Either may be None, and is then evaluated when needed.
+    They depend on ``p``: change parameters with :meth:`Simulator.set_params`, which
+    drops them. :meth:`copy` leaves the cache behind.
     """
 
     t: float
@@ -54,24 +79,37 @@ class State:
     active: frozenset[str] = frozenset()
     energy: EnergyLedger = field(default_factory=EnergyLedger)
     steps: int = 0
+    contact: ContactBookkeeping = field(default_factory=ContactBookkeeping)
+    forces: tuple[np.ndarray, np.ndarray] | None = field(default=None, repr=False, compare=False)
+    aux: dict[str, Any] | None = field(default=None, repr=False, compare=False)
 
     def copy(self) -> "State":
+        """A deep copy of the state, without the cache."""
         return State(self.t, self.z.copy(), self.zd.copy(), self.zdd.copy(), self.lam.copy(), self.p.copy(),
-                     frozenset(self.active), self.energy.copy(), self.steps)
+                     frozenset(self.active), self.energy.copy(), self.steps, self.contact)
+
+    def clear_cache(self) -> None:
+        """Drop the cached kernel outputs (after a change of ``p``)."""
+        self.forces = None
+        self.aux = None
 
     def save(self, path: str | Path) -> None:
-        """Write the state to an ``.npz`` file."""
+        """Write the state to an ``.npz`` file (without the cache)."""
         e = self.energy
+        c = self.contact
         np.savez(path, t=self.t, z=self.z, zd=self.zd, zdd=self.zdd, lam=self.lam, p=self.p,
                  active=np.array(sorted(self.active), dtype=str), steps=self.steps,
                  energy=np.array([e.E0, e.dissipated, e.actuator_work, e.impact_loss, e.penalty_release,
-                                  e.hydraulic, e.positive_actuator_work]))
+                                  e.hydraulic, e.positive_actuator_work]),
+                 armed=np.array(sorted(c.armed), dtype=str), last_stance_x=c.last_stance_x, scuffs=c.scuffs)
 
     @classmethod
     def load(cls, path: str | Path) -> "State":
         """Read a state written by :meth:`save`."""
         with np.load(path, allow_pickle=False) as d:
             en = d["energy"]
+            contact = ContactBookkeeping(frozenset(str(a) for a in d["armed"]), float(d["last_stance_x"]),
+                                         int(d["scuffs"]))
             return cls(float(d["t"]), d["z"].copy(), d["zd"].copy(), d["zdd"].copy(), d["lam"].copy(),
                        d["p"].copy(), frozenset(str(a) for a in d["active"]),
-                       EnergyLedger(*[float(x) for x in en]), int(d["steps"]))
+                       EnergyLedger(*[float(x) for x in en]), int(d["steps"]), contact)

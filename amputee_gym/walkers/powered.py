@@ -171,15 +171,13 @@ def powered_stride(sim: Simulator, pm: PoincareMap, start: State, profile: HipPr
         q = cs.positions(s.z, s.p)
         watch.sample(q)
         if track["k"] < n_steps:
-            heights[track["k"]].append((s.t - track["t"], float(q[sim._foot_xy[swing][1]])))
+            heights[track["k"]].append((s.t - track["t"], float(q[sim.foot_indices(swing)[1]])))
         tau = profile.swing_torque(stance, s.t + dt / 2 - track["t"])
         u = tau if swing == plus else -tau
         if s.p[i_hip] != u:
             p = s.p.copy()
             p[i_hip] = u
-            s.p = p
-            s._g = None  # type: ignore[attr-defined]  # the forces changed with the parameter
-            s._aux = None  # type: ignore[attr-defined]
+            sim.set_params(p)
 
     set_torque(sim)
     e0 = sim.state.energy.copy()
