@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING, Any, Callable
 import numpy as np
 
 from .env.amputee_walk import AmputeeWalkEnv
+from .env.swing import HipSwing, SwingLaw
 from .walkers.gait import symmetry_index
 
 Policy = Callable[[np.ndarray, AmputeeWalkEnv], np.ndarray]
@@ -38,32 +39,26 @@ def fixed_damping_policy(c_flex: float, c_ext: float) -> Policy:
     """Constant damping [N·s/m] (and zero hip torque)."""
 
     def policy(obs: np.ndarray, env: AmputeeWalkEnv) -> np.ndarray:
-        lo, hi = env.damping_bounds
-        a = list(env.nominal_action())
-        k = 1 if "hip" in env.action_mode else 0
-        a[k] = 2 * (c_flex - lo) / (hi - lo) - 1
-        a[k + 1] = 2 * (c_ext - lo) / (hi - lo) - 1
-        return np.array(a, dtype=np.float32)
+        return env.damping_action(c_flex, c_ext)
 
     policy.__name__ = f"fixed_damping({c_flex:g}, {c_ext:g})"
     return policy
 
 
 def pd_hip_policy(target: float = 0.45, kp: float = 120.0, kd: float = 12.0) -> Policy:
-    """A scripted PD hip swing: drive the swing thigh to ``target`` [rad] ahead of the
-    stance thigh (torque kp·error − kd·rate, N·m), damping nominal."""
+    """A scripted PD hip swing (:mod:`amputee_gym.env.swing`): drive the swing thigh to
+    ``target`` [rad] ahead of the stance thigh (torque kp·error − kd·rate, N·m), damping
+    nominal."""
+    law = SwingLaw(target, kp, kd)
+    seen: dict = {"env": None, "swing": None}
 
     def policy(obs: np.ndarray, env: AmputeeWalkEnv) -> np.ndarray:
-        th_sound, th_pros = obs[0], obs[2]
-        w_sound, w_pros = obs[4], obs[6]
-        sound_stance = obs[11] > 0.5
-        s = 1.0 if sound_stance else -1.0  # + torque swings the prosthetic thigh forward
-        phi = s * (th_pros - th_sound)
-        phid = s * (w_pros - w_sound)
-        torque = s * (kp * (target - phi) - kd * phid)
-        a = list(env.nominal_action())
-        a[0] = float(np.clip(torque / env.max_hip_torque, -1.0, 1.0))
-        return np.array(a, dtype=np.float32)
+        if seen["env"] is not env:
+            seen["env"], seen["swing"] = env, HipSwing(env)
+        sw = seen["swing"]
+        a = env.nominal_action()
+        a[sw.hip_entry] = sw.action_entry(obs, law)
+        return a
 
     policy.__name__ = f"pd_hip(target={target}, kp={kp}, kd={kd})"
     return policy
@@ -80,7 +75,7 @@ def powered_gait_policy(profile: "HipProfile", name: str = "powered_gait") -> Po
 
     def policy(obs: np.ndarray, env: AmputeeWalkEnv) -> np.ndarray:
         if seen["env"] is not env:
-            if "hip" not in env.action_mode:
+            if env.hip_entry is None:
                 raise ValueError(f"a powered gait needs the hip torque; the env's action_mode is "
                                  f"{env.action_mode!r} (valid: 'hip', 'hip+damping')")
             seen["env"] = env
@@ -96,7 +91,7 @@ def powered_gait_policy(profile: "HipProfile", name: str = "powered_gait") -> Po
             return a
         tau = profile.swing_torque(stance, float(obs[env.t_heel_index]) + env.control_dt / 2)
         u = tau if seen["other"][stance] == seen["plus"] else -tau
-        a[0] = float(np.clip(u / env.max_hip_torque, -1.0, 1.0))
+        a[env.hip_entry] = float(np.clip(u / env.max_hip_torque, -1.0, 1.0))
         return a
 
     policy.__name__ = name
@@ -145,7 +140,7 @@ def run_episode(env: AmputeeWalkEnv, policy: Policy, seed: int, max_steps: int =
             fell = True
             break
     t = info.get("time_s", 0.0)
-    d = env.distance
+    d = env.episode.distance
     weight = env.total_mass * env.model.gravity
     # steps between heel strikes: the stance leg of a step is the foot that struck at its start
     times = {"sound": [], "prosthetic": []}
@@ -156,8 +151,8 @@ def run_episode(env: AmputeeWalkEnv, policy: Policy, seed: int, max_steps: int =
     return {
         "seed": seed, "steps": steps, "fell": fell, "time_s": t, "distance_m": d,
         "speed_m_s": d / t if t > 0 else 0.0,
-        "cot_mech": env.positive_work / (weight * d) if d > 1e-6 else float("nan"),
-        "hydraulic_J": env.hydraulic_work, "heel_strikes": len(strikes),
+        "cot_mech": env.episode.positive_work / (weight * d) if d > 1e-6 else float("nan"),
+        "hydraulic_J": env.episode.hydraulic_work, "heel_strikes": len(strikes),
         # a swing foot below the ground that is not a heel strike: the simulator counts it
         # and lets it pass (SPEC §7), so a gait can rely on it; per walking step
         "scuffs": env.sim.scuffs, "scuffs_per_step": env.sim.scuffs / max(len(strikes), 1),

@@ -83,7 +83,7 @@ def budget(env: AmputeeWalkEnv, policy, seed: int, skip_s: float = 4.0, max_step
             break
     t = sim.state.t
     return {"fell": fell, "Mg": np.mean(Mg) if Mg else np.nan, "tilt": np.mean(tilt) if tilt else np.nan,
-            "lead": np.mean(lead) if lead else np.nan, "speed": env.distance / t if t > 0 else 0.0,
+            "lead": np.mean(lead) if lead else np.nan, "speed": env.episode.distance / t if t > 0 else 0.0,
             "step_T": float(np.mean(np.diff(strikes))) if len(strikes) > 1 else np.nan}
 
 

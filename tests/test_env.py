@@ -177,7 +177,7 @@ def test_reset_from_a_given_state_and_bad_reset_options():
 def test_bad_constructor_arguments_name_the_fault():
     with pytest.raises(ValueError, match="action_mode='legs'"):
         AmputeeWalkEnv(action_mode="legs")
-    with pytest.raises(ValueError, match="no O element"):
+    with pytest.raises(ValueError, match=r"no hydraulic \(O\) element"):
         AmputeeWalkEnv(model="compass_gait", action_mode="damping")
     with pytest.raises(ValueError, match="whole number"):
         AmputeeWalkEnv(control_dt=0.0155)
@@ -196,7 +196,7 @@ def test_impact_term_charges_carnots_energy_loss_of_each_heel_strike():
     # of the velocity jump (Carnot's theorem), 1/2 (Phi dz)^T diag(m) (Phi dz) in absolute
     # coordinates, with the pre- and post-impact velocities caught at the impact
     w = 2.0
-    env = AmputeeWalkEnv(slope_deg=2.25, reset_noise_scale=0.0, impact_loss_weight=w)
+    env = AmputeeWalkEnv(slope_deg=2.25, reset_noise_scale=0.0, reward_weights={"impact": w})
     env.reset(seed=0)
     sim, cs = env.sim, env.cs
     caught = []
@@ -220,8 +220,10 @@ def test_impact_term_charges_carnots_energy_loss_of_each_heel_strike():
         expected.append(-w * sum(caught[n:]) / (weight * env.control_dt))
     assert sum(1 for e in expected if e < 0) >= 2  # at least two heel strikes seen
     np.testing.assert_allclose(paid, expected, rtol=1e-6, atol=1e-12)
-    with pytest.raises(ValueError, match="impact_loss_weight=-1"):
-        AmputeeWalkEnv(impact_loss_weight=-1.0)
+    with pytest.raises(ValueError, match=r"reward_weights\['impact'\] = -1.0"):
+        AmputeeWalkEnv(reward_weights={"impact": -1.0})
+    with pytest.raises(TypeError, match=r"'impact_loss_weight' is now reward_weights=\{'impact'"):
+        AmputeeWalkEnv(impact_loss_weight=1.0)
 
 
 def test_lead_term_pays_the_centre_of_mass_lead_over_the_stance_foot():
@@ -230,7 +232,7 @@ def test_lead_term_pays_the_centre_of_mass_lead_over_the_stance_foot():
     from amputee_gym.walkers.momentum import centre_of_mass
 
     w = 3.0
-    env = AmputeeWalkEnv(action_mode="hip", slope_deg=0.0, reset_noise_scale=0.0, lead_reward_weight=w)
+    env = AmputeeWalkEnv(action_mode="hip", slope_deg=0.0, reset_noise_scale=0.0, reward_weights={"lead": w})
     env.reset(seed=0)
     sim, cs = env.sim, env.cs
     seen = 0
@@ -247,15 +249,17 @@ def test_lead_term_pays_the_centre_of_mass_lead_over_the_stance_foot():
         if term:
             break
     assert seen >= 20
-    with pytest.raises(ValueError, match="lead_reward_weight=-1"):
-        AmputeeWalkEnv(lead_reward_weight=-1.0)
+    with pytest.raises(ValueError, match=r"reward_weights\['lead'\] = -1.0"):
+        AmputeeWalkEnv(reward_weights={"lead": -1.0})
+    with pytest.raises(TypeError, match=r"'lead_reward_weight' is now reward_weights=\{'lead'"):
+        AmputeeWalkEnv(lead_reward_weight=1.0)
 
 
 def test_step_length_term_pays_the_square_of_the_geometric_step_length():
     # independent of the env's bookkeeping: the step length is read off the two feet's
     # positions in the simulator's state just after each heel strike
     w = 10.0
-    env = AmputeeWalkEnv(slope_deg=2.25, reset_noise_scale=0.0, step_length_reward_weight=w)
+    env = AmputeeWalkEnv(slope_deg=2.25, reset_noise_scale=0.0, reward_weights={"step_length": w})
     env.reset(seed=0)
     sim, cs = env.sim, env.cs
     feet = {f.name: cs.index(f.node, "x") for f in env.model.feet}
@@ -276,8 +280,10 @@ def test_step_length_term_pays_the_square_of_the_geometric_step_length():
     np.testing.assert_allclose(paid, expected, rtol=1e-9, atol=1e-12)
     # the passive gait's steps, 0.470-0.486 m (issue 5), so each payment is w L^2 of those
     assert all(w * 0.46 ** 2 < e < w * 0.50 ** 2 for e in expected if e > 0)
-    with pytest.raises(ValueError, match="step_length_reward_weight=-1"):
-        AmputeeWalkEnv(step_length_reward_weight=-1.0)
+    with pytest.raises(ValueError, match=r"reward_weights\['step_length'\] = -1.0"):
+        AmputeeWalkEnv(reward_weights={"step_length": -1.0})
+    with pytest.raises(TypeError, match=r"'step_length_reward_weight' is now reward_weights=\{'step_length'"):
+        AmputeeWalkEnv(step_length_reward_weight=1.0)
 
 
 def test_blas_is_limited_to_one_thread_unless_told_otherwise():

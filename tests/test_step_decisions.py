@@ -109,16 +109,18 @@ def test_swing_torque_is_the_pd_law_on_the_swing_thigh():
     env = AmputeeWalkEnv(action_mode="hip", slope_deg=0.0)
     w = HipSwingActions(env)
     obs = np.zeros(env.observation_space.shape)
-    obs[0], obs[2], obs[4], obs[6] = 0.10, -0.05, 0.3, 1.1  # thigh_sound, socket angles [rad] and rates [rad/s]
-    obs[env.t_heel_index] = 0.3  # after the push
-    obs[11] = 1.0  # sound foot in stance: the prosthetic thigh swings, + torque drives it
+    i = env.obs_index
+    obs[i("angle.thigh_sound")], obs[i("angle.socket")] = 0.10, -0.05  # [rad]
+    obs[i("rate.thigh_sound")], obs[i("rate.socket")] = 0.3, 1.1  # [rad/s]
+    obs[i("time_since_heel_strike")] = 0.3  # after the push
+    obs[i("stance.sound")] = 1.0  # sound foot in stance: the prosthetic thigh swings, + torque drives it
     tau = 80.0 * (0.4 - (-0.05 - 0.10)) - 5.0 * (1.1 - 0.3)
-    a = swing_action(_swing(0.4, 80.0, 5.0, 20.0), obs, env, w.geometry)
+    a = swing_action(_swing(0.4, 80.0, 5.0, 20.0), obs, w.swing, w.n_action)
     assert a[0] == pytest.approx(min(tau, 60.0) / 60.0, rel=1e-6)
-    obs[11], obs[12] = 0.0, 1.0  # prosthetic stance: the sound thigh swings, against the + direction
-    obs[env.t_heel_index] = 0.05  # the push is on
+    obs[i("stance.sound")], obs[i("stance.prosthetic")] = 0.0, 1.0  # the sound thigh swings, against +
+    obs[i("time_since_heel_strike")] = 0.05  # the push is on
     tau = 30.0 * (0.4 - (0.10 + 0.05)) - 5.0 * (0.3 - 1.1) + 20.0
-    a = swing_action(_swing(0.4, 30.0, 5.0, 20.0), obs, env, w.geometry)
+    a = swing_action(_swing(0.4, 30.0, 5.0, 20.0), obs, w.swing, w.n_action)
     assert a[0] == pytest.approx(-tau / 60.0, rel=1e-6)
 
 

@@ -51,8 +51,8 @@ def test_same_trajectories_as_dummy_vec_env_with_auto_reset_and_attributes():
                     assert ig["TimeLimit.truncated"] == id_["TimeLimit.truncated"]
         assert resets >= 5
         assert grouped.get_attr("control_dt") == [0.02] * 5
-        grouped.set_attr("w_alive", 0.25, indices=[1, 4])
-        assert grouped.get_attr("w_alive") == [0.1, 0.25, 0.1, 0.1, 0.25]
+        grouped.set_attr("reset_noise_scale", 0.25, indices=[1, 4])
+        assert grouped.get_attr("reset_noise_scale") == [0.002, 0.25, 0.002, 0.002, 0.25]
         assert grouped.env_method("nominal_action", indices=[3])[0].shape == (1,)
         assert grouped.env_is_wrapped(Monitor) == [True] * 5
         assert grouped.has_attr("foot_names") and not grouped.has_attr("no_such_attribute")

@@ -94,14 +94,16 @@ def sb3_policy(run_dir: Path, model_path: Path | None = None):
 def _through_swing_controller(policy):
     """A control-rate policy that turns ``policy``'s swing-controller parameters into the
     env's action, as HipSwingActions does in training."""
-    from amputee_gym.env.step_decisions import swing_action, swing_geometry
+    from amputee_gym.env.step_decisions import SWING_PARAMS, swing_action
+    from amputee_gym.env.swing import HipSwing
 
-    seen: dict = {"env": None, "geometry": None}
+    seen: dict = {"env": None, "swing": None}
 
     def controlled(obs, env):
         if seen["env"] is not env:
-            seen["env"], seen["geometry"] = env, swing_geometry(env)
-        return swing_action(policy(obs, env), obs, env, seen["geometry"])
+            seen["env"], seen["swing"] = env, HipSwing(env)
+        n_action = len(SWING_PARAMS) + env.action_space.shape[0] - 1
+        return swing_action(policy(obs, env), obs, seen["swing"], n_action)
 
     controlled.__name__ = getattr(policy, "__name__", "policy")
     return controlled

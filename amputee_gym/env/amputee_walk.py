@@ -1,26 +1,61 @@
-"""``AmputeeWalk-v0``: hip-torque and prosthesis-damping control of the amputee walker."""
+"""``AmputeeWalk-v0``: hip-torque and prosthesis-damping control of the amputee walker.
+
+The env is assembled from parts, each in its own module: the action modes
+(:mod:`.actions`), the named observation layout (:mod:`.observations`), the reward
+terms' registry (:mod:`.rewards`) and the fall check (:mod:`.termination`). The
+simulator's :class:`~amputee_gym.solver.state.State` holds everything a step of the
+physics depends on; the env adds its episode's bookkeeping (:class:`Episode`).
+"""
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, replace
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from threadpoolctl import threadpool_limits
 from gymnasium import spaces
+from threadpoolctl import threadpool_limits
 
 from ..equations.compiled import compile_model
-from ..model.elements import OttoBock
 from ..model.loader import load_model
-from ..solver.hht import Settings, SolverError, active_rows
+from ..solver.hht import Settings, SolverError
 from ..solver.simulator import Simulator
-from ..solver.start import correct_positions, project_velocities
 from ..solver.state import State
-from ..walkers.gait import FALL_HEIGHT, MAX_KNEE_FLEXION_RAD, fall_indices
+from ..walkers.gait import FALL_HEIGHT, MAX_KNEE_FLEXION_RAD
 from ..walkers.momentum import angular_momentum
+from .actions import ACTION_MODES, Damping, HipTorque, build_action_mode, hydraulic_elements
+from .observations import ObservationLayout
+from .rewards import RENAMED_KEYWORDS, Reward, StepOutcome, resolve_weights
+from .termination import FallDetector
 
-ACTION_MODES = ("hip", "damping", "hip+damping")
+#: the registered action modes' names
+MODES = tuple(ACTION_MODES)
+#: HHT settings an env may override through ``solver``
+SOLVER_OPTIONS = ("alpha", "tol_q", "tol_h", "tol_r", "max_iter", "max_cuts", "newton")
+#: keys of ``randomize`` and what each scales by U(1 ± value)
+RANDOMIZE_KEYS = {"hat_mass": "the trunk's mass", "foot_mass": "the feet's masses",
+                  "damping": "the hydraulic's nominal c_flex and c_ext"}
+
+
+@dataclass
+class Episode:
+    """The env's bookkeeping of one episode, beside the simulator's state: the slope
+    [rad], the time of the last heel strike [s], the hip's distance along the slope
+    [m], the positive actuator and hydraulic work [J], the counts of heel strikes and
+    knee-stop engagements, and where the stance foot was last pinned [m]."""
+
+    slope: float = 0.0
+    t_heel: float = 0.0
+    distance: float = 0.0
+    positive_work: float = 0.0
+    hydraulic_work: float = 0.0
+    heel_strikes: int = 0
+    knee_events: int = 0
+    stance_x: float = float("nan")
+    #: positive actuator work plus hydraulic dissipation [J], summed step by step
+    energy_spent: float = 0.0
 
 
 class AmputeeWalkEnv(gym.Env):
@@ -35,7 +70,7 @@ class AmputeeWalkEnv(gym.Env):
 
     ## Action space
 
-    A ``Box(-1, 1)``, scaled internally:
+    A ``Box(-1, 1)``, scaled internally (:mod:`amputee_gym.env.actions`):
 
     | mode | index | meaning | range | unit |
     |---|---|---|---|---|
@@ -49,58 +84,47 @@ class AmputeeWalkEnv(gym.Env):
 
     ## Observation space
 
-    A fixed-length float64 vector (for the default model, 18 entries):
+    A float64 vector with a named layout (:mod:`amputee_gym.env.observations`):
+    ``env.unwrapped.observation_names`` is the tuple of names in order, and
+    ``env.unwrapped.obs_index(name)`` the index of one. For the default model, 18
+    entries:
 
-    | index | observation | unit |
+    | index | name | unit |
     |---|---|---|
-    | 0–3 | angles of thigh_sound, shank_sound, socket, pylon from the slope normal | rad |
-    | 4–7 | their angular rates | rad/s |
-    | 8 | prosthetic knee flexion θ_socket − θ_pylon | rad |
-    | 9, 10 | hydraulic length and its rate | m, m/s |
-    | 11, 12 | stance indicator: sound foot pinned, prosthetic foot pinned | 0/1 |
-    | 13 | time since the last heel strike | s |
-    | 14, 15 | hip velocity along and normal to the slope | m/s |
-    | 16 | hip height above the slope | m |
-    | 17 | slope | rad |
-
-    For other walker models the angle block lists the elements of ``meta.legs`` and
-    the prosthesis block is present only if the model has an O element.
+    | 0–3 | ``angle.thigh_sound``, ``angle.shank_sound``, ``angle.socket``, ``angle.pylon``: from the slope normal | rad |
+    | 4–7 | ``rate.<same>`` | rad/s |
+    | 8 | ``prosthetic_knee_flexion``: θ_socket − θ_pylon | rad |
+    | 9, 10 | ``hydraulic_length``, ``hydraulic_rate`` | m, m/s |
+    | 11, 12 | ``stance.sound``, ``stance.prosthetic``: foot pinned | 0/1 |
+    | 13 | ``time_since_heel_strike`` | s |
+    | 14, 15 | ``hip_velocity_x``, ``hip_velocity_y``: along and normal to the slope | m/s |
+    | 16 | ``hip_height``: above the slope | m |
+    | 17 | ``slope`` | rad |
 
     ## Rewards
 
-    Per control step of length Δ (``control_dt``):
+    ``reward_weights={name: weight}`` over the registered terms
+    (:mod:`amputee_gym.env.rewards`); per control step of length Δ the reward is the
+    sum of the weighted terms with non-zero weight, each reported in
+    ``info["reward_terms"]``:
 
-    ``r = w_forward · v − w_energy · (P_act⁺ + P_hyd) / (m g) + w_alive``
+    | name | term | unit | default weight |
+    |---|---|---|---|
+    | ``forward`` | hip speed along the slope over Δ | m/s | 1.0 |
+    | ``energy`` | −(positive actuator power + hydraulic dissipation) / (m g) | m/s | 1.0 |
+    | ``alive`` | 1 unless the step ends in a fall | 1 | 0.1 |
+    | ``step_length`` | Σ L² at heel strikes, L the step length clipped to [0, leg length] | m² | 0 |
+    | ``impact`` | −(kinetic energy the heel strikes took) / (m g Δ) | m/s | 0 |
+    | ``lead`` | −M_g/(m g) about the single stance foot: the centre of mass's lead | m | 0 |
 
-    - ``v`` [m/s]: hip displacement along the slope over Δ, divided by Δ;
-    - ``P_act⁺`` [W]: positive actuator power, averaged over Δ (negative work is not
-      refunded);
-    - ``P_hyd`` [W]: power dissipated by the prosthesis's hydraulic damping, averaged;
-    - ``m g`` [N]: the walker's weight, so the energy term is in m/s like ``v``, and
-      their ratio is a mechanical cost of transport;
-    - optionally ``+ w_step · L²`` at each heel strike, ``L`` [m] being the new foot's
-      distance along the slope ahead of the old stance foot, clipped to [0, leg length]
-      (``step_length_reward_weight`` [1/m²], default 0: off). Summed over a walk it is
-      ``w_step · L̄ ·`` distance, so at one speed it favours fewer, longer steps: shaping
-      against the short shuffling steps (0.23 m) that PPO policies on level ground
-      otherwise settle into. A term linear in ``L`` would only repeat ``w_forward · v``.
-    - optionally ``− w_impact · ΔT_impact / (m g Δ)`` on a step with heel strikes,
-      ``ΔT_impact`` [J] being the kinetic energy the strikes took
-      (``impact_loss_weight``, default 0: off), in m/s like the energy term. What each
-      strike loses, the walker must earn back (``scripts/momentum_budget.py``); this
-      term asks for gentler strikes directly.
-    - optionally ``+ w_lead · (−M_g / (m g))`` in single stance, ``M_g`` [N·m] being
-      gravity's moment about the stance foot at the end of the control step
-      (``lead_reward_weight`` [1/s], default 0: off). On level ground ``−M_g/(m g)`` is
-      the centre of mass's lead over the stance foot [m]; in a steady gait its mean pays
-      the strikes' angular-momentum loss, so it is the quantity a faster gait needs more
-      of (``scripts/momentum_budget.py``).
-
-    Weights are constructor arguments; every term is in ``info["reward_terms"]``.
+    Weights are finite numbers >= 0 (each term's sign is built in). The keywords of
+    earlier releases (``forward_reward_weight``, ``energy_cost_weight``,
+    ``alive_bonus``, ``step_length_reward_weight``, ``impact_loss_weight``,
+    ``lead_reward_weight``) raise an error naming their key in ``reward_weights``.
 
     ## Info
 
-    ``reward_terms`` (dict of the reward's terms), ``velocity_m_s``,
+    ``reward_terms`` (dict of the weighted terms), ``velocity_m_s``,
     ``actuator_power_W``, ``hydraulic_power_W``, ``distance_m``, ``cost_of_transport``,
     ``positive_actuator_work_J``, ``hydraulic_work_J``, ``steps`` (simulation steps),
     ``heel_strikes``, ``knee_stop_events``, ``time_s``, ``ground_reaction_N`` (array of
@@ -108,8 +132,7 @@ class AmputeeWalkEnv(gym.Env):
     the order of :attr:`foot_names`, zero in swing); on steps where something happened,
     ``events``: a list of (t [s], kind, name); on a fall ``termination``; on a solver
     failure ``sim_failure``. Kept to flat numbers and arrays: gymnasium's vector envs
-    merge every key of every worker's info at every step (measured: the info costs
-    17-19 % of one async worker's throughput; flattening it won back 2 %).
+    merge every key of every worker's info at every step.
 
     ## Reset
 
@@ -120,27 +143,27 @@ class AmputeeWalkEnv(gym.Env):
 
     ## Episode end
 
-    - **terminated** on a fall: the hip below ``fall_height`` × leg length, a node that
-      is not a foot below the ground, or a knee flexed past ``max_knee_flexion``; and
-      on a solver failure (``info["sim_failure"]`` says why; ``step`` never raises it,
-      and the observation stays finite);
+    - **terminated** on a fall (:mod:`amputee_gym.env.termination`): the hip below
+      ``fall_height`` × leg length, a node that is not a foot below the ground, or a
+      knee flexed past ``max_knee_flexion``; and on a solver failure
+      (``info["sim_failure"]`` says why; ``step`` never raises it, and the observation
+      stays finite);
     - **truncated** by the time limit (registered: 1000 steps of 0.02 s = 20 s).
 
     ## Arguments
 
     ``model`` (name or path), ``action_mode``, ``slope_deg`` (a number, or a
     ``(low, high)`` range sampled per episode), ``control_dt`` [s], ``sim_dt`` [s],
-    ``forward_reward_weight``, ``energy_cost_weight``, ``alive_bonus``,
-    ``step_length_reward_weight`` [1/m²], ``impact_loss_weight``, ``lead_reward_weight`` [1/s], ``max_hip_torque`` [N·m],
-    ``damping_bounds`` [N·s/m], ``reset_noise_scale``
-    (uniform noise on angles [rad] and rates [rad/s] of the start state; the passive
-    cycle survives 0.003, half its episodes fall at 0.005),
+    ``reward_weights``, ``max_hip_torque`` [N·m], ``damping_bounds`` [N·s/m],
+    ``reset_noise_scale`` (uniform noise on angles [rad] and rates [rad/s] of the start
+    state; the passive cycle survives 0.003, half its episodes fall at 0.005),
     ``blas_threads`` (default 1: the process's BLAS thread pools are limited to one
-    thread, which suits env worker processes; None leaves them alone),
-    ``formulation`` (``"reduced"``, the default, or ``"full"`` absolute coordinates),
-    ``solver`` (overrides of the HHT settings: alpha, tolerances, max_iter, max_cuts),
+    thread, which suits env worker processes; None leaves them alone), ``formulation``
+    (``"reduced"``, the default, or ``"full"`` absolute coordinates), ``solver``
+    (overrides of the HHT settings: alpha, tolerances, max_iter, max_cuts, newton),
     ``randomize`` (``{"hat_mass": 0.1}`` scales the trunk mass by U(1 ± 0.1), likewise
-    ``foot_mass``; ``{"damping": 0.2}`` the nominal damping), ``render_mode``.
+    ``foot_mass``; ``{"damping": 0.2}`` the nominal damping; each value in [0, 1)),
+    ``fall_height`` [leg lengths], ``max_knee_flexion`` [rad], ``render_mode``.
 
     ## Version history
 
@@ -151,148 +174,107 @@ class AmputeeWalkEnv(gym.Env):
 
     def __init__(self, model: str = "amputee_walker", action_mode: str = "hip",
                  slope_deg: float | tuple[float, float] | None = (2.0, 2.5), control_dt: float = 0.02,
-                 sim_dt: float = 2e-3, forward_reward_weight: float = 1.0, energy_cost_weight: float = 1.0,
-                 alive_bonus: float = 0.1, max_hip_torque: float | None = None,
-                 damping_bounds: tuple[float, float] = (0.0, 3000.0), reset_noise_scale: float = 0.002,
-                 randomize: dict[str, float] | None = None, fall_height: float = FALL_HEIGHT,
-                 max_knee_flexion: float = MAX_KNEE_FLEXION_RAD, render_mode: str | None = None,
-                 formulation: str = "reduced", solver: dict[str, Any] | None = None,
-                 step_length_reward_weight: float = 0.0, blas_threads: int | None = 1,
-                 impact_loss_weight: float = 0.0, lead_reward_weight: float = 0.0):
-        self._kwargs = dict(model=model, action_mode=action_mode, slope_deg=slope_deg, control_dt=control_dt,
-                            sim_dt=sim_dt, forward_reward_weight=forward_reward_weight,
-                            energy_cost_weight=energy_cost_weight, alive_bonus=alive_bonus,
-                            max_hip_torque=max_hip_torque, damping_bounds=damping_bounds,
-                            reset_noise_scale=reset_noise_scale, randomize=randomize, fall_height=fall_height,
-                            max_knee_flexion=max_knee_flexion, render_mode=render_mode, formulation=formulation,
-                            solver=solver, step_length_reward_weight=step_length_reward_weight,
-                            blas_threads=blas_threads, impact_loss_weight=impact_loss_weight,
-                            lead_reward_weight=lead_reward_weight)
-        if action_mode not in ACTION_MODES:
-            raise ValueError(f"action_mode={action_mode!r}; valid: {ACTION_MODES}")
+                 sim_dt: float = 2e-3, reward_weights: dict[str, float] | None = None,
+                 max_hip_torque: float | None = None, damping_bounds: tuple[float, float] = (0.0, 3000.0),
+                 reset_noise_scale: float = 0.002, randomize: dict[str, float] | None = None,
+                 fall_height: float = FALL_HEIGHT, max_knee_flexion: float = MAX_KNEE_FLEXION_RAD,
+                 render_mode: str | None = None, formulation: str = "reduced", solver: dict[str, Any] | None = None,
+                 blas_threads: int | None = 1, **renamed: Any):
+        self._kwargs = {k: v for k, v in locals().items() if k not in ("self", "renamed", "__class__")}
+        for key in renamed:
+            if key in RENAMED_KEYWORDS:
+                raise TypeError(f"{key!r} is now reward_weights={{{RENAMED_KEYWORDS[key]!r}: ...}}")
+            raise TypeError(f"AmputeeWalkEnv got an unexpected keyword argument {key!r}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode={render_mode!r}; valid: {self.metadata['render_modes']} or None")
-        if not (control_dt > 0 and sim_dt > 0 and control_dt >= sim_dt):
-            raise ValueError(f"control_dt={control_dt} s and sim_dt={sim_dt} s must be positive, control_dt >= sim_dt")
+        for name, v in (("control_dt", control_dt), ("sim_dt", sim_dt)):
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v > 0):
+                raise ValueError(f"{name}={v!r} s must be a positive finite number")
+        if control_dt < sim_dt:
+            raise ValueError(f"control_dt={control_dt} s and sim_dt={sim_dt} s must satisfy control_dt >= sim_dt")
         n_sub = control_dt / sim_dt
         if abs(n_sub - round(n_sub)) > 1e-9:
             raise ValueError(f"control_dt={control_dt} s must be a whole number of sim_dt={sim_dt} s steps")
-        lo, hi = damping_bounds
-        if not (0 <= lo < hi):
-            raise ValueError(f"damping_bounds={damping_bounds} must satisfy 0 <= low < high (N s/m)")
+        damping_bounds = _check_damping_bounds(damping_bounds)
         if blas_threads is not None:
-            if int(blas_threads) < 1:
-                raise ValueError(f"blas_threads={blas_threads} must be >= 1, or None to leave BLAS alone")
+            if isinstance(blas_threads, bool) or not isinstance(blas_threads, int) or blas_threads < 1:
+                raise ValueError(f"blas_threads={blas_threads!r} must be an integer >= 1, or None to leave BLAS "
+                                 "alone")
             # the event solves are small dense systems; BLAS threads only contend with the
-            # other env workers (measured: a 206-unknown solve 0.6 ms on one thread, 2-39 ms
-            # on two under load). Process-wide, as every thread limit is.
+            # other env workers. Process-wide, as every thread limit is.
             threadpool_limits(limits=int(blas_threads), user_api="blas")
+        self.reward = Reward(resolve_weights(reward_weights))
+        self.reset_noise_scale = _check_noise_scale(reset_noise_scale)
+        self.randomize = _check_randomize(randomize)
         self.model = load_model(model)
         self.model_name = self.model.name
         self.cs = compile_model(self.model, formulation)
         extra = dict(solver or {})
-        bad = set(extra) - {"alpha", "tol_q", "tol_h", "tol_r", "max_iter", "max_cuts", "newton"}
+        bad = set(extra) - set(SOLVER_OPTIONS)
         if bad:
-            raise ValueError(f"solver settings {sorted(bad)} unknown; valid: alpha, tol_q, tol_h, tol_r, max_iter, max_cuts, newton")
+            raise ValueError(f"solver settings {sorted(bad)} unknown; valid: {', '.join(SOLVER_OPTIONS)}")
         self.sim = Simulator(self.cs, Settings(dt=sim_dt, **extra))
-        self.action_mode = action_mode
         self.control_dt = float(control_dt)
         self.n_substeps = int(round(n_sub))
-        self.w_forward, self.w_energy, self.w_alive = forward_reward_weight, energy_cost_weight, alive_bonus
-        if not (math.isfinite(step_length_reward_weight) and step_length_reward_weight >= 0):
-            raise ValueError(f"step_length_reward_weight={step_length_reward_weight} (1/m^2) must be finite and >= 0")
-        self.w_step = float(step_length_reward_weight)
-        if not (math.isfinite(impact_loss_weight) and impact_loss_weight >= 0):
-            raise ValueError(f"impact_loss_weight={impact_loss_weight} must be finite and >= 0")
-        self.w_impact = float(impact_loss_weight)
-        if not (math.isfinite(lead_reward_weight) and lead_reward_weight >= 0):
-            raise ValueError(f"lead_reward_weight={lead_reward_weight} (1/s) must be finite and >= 0")
-        self.w_lead = float(lead_reward_weight)
-        self.damping_bounds = (float(lo), float(hi))
-        self.reset_noise_scale = float(reset_noise_scale)
-        self.randomize = dict(randomize or {})
-        for k in self.randomize:
-            if k not in ("hat_mass", "foot_mass", "damping"):
-                raise ValueError(f"randomize key {k!r}; valid: 'hat_mass', 'foot_mass', 'damping'")
-        if isinstance(slope_deg, (tuple, list)):
-            self.slope_range = (float(slope_deg[0]), float(slope_deg[1]))
-        else:
-            s = math.degrees(self.model.slope) if slope_deg is None else float(slope_deg)
-            self.slope_range = (s, s)
-        if not (-10 <= self.slope_range[0] <= self.slope_range[1] <= 10):
-            raise ValueError(f"slope_deg={slope_deg}: slopes must lie in [-10, 10] degrees, low <= high")
-        self._leg_length = float(self.model.meta.get("leg_length_m", 1.0))
-        self.fall_height = fall_height * self._leg_length
-        self.max_knee_flexion = float(max_knee_flexion)
-        self.render_mode = render_mode
-
-        m = self.model
+        self.slope_range = _check_slope(slope_deg, self.model.slope)
+        m, cs = self.model, self.cs
+        self.actions = build_action_mode(action_mode, m, cs, {"max_hip_torque": max_hip_torque,
+                                                               "damping_bounds": damping_bounds})
+        self.action_mode = action_mode
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(self.actions.size,), dtype=np.float32)
+        hip = self.actions.part(HipTorque)
+        #: the action's hip torque entry, or None when the action mode sets none
+        self.hip_entry = hip[1] if hip else None
         self.hip = next((a for a in m.actuators if a.kind == "torque"), None)
-        self.hydraulics = [el for el in m.elements if isinstance(el, OttoBock)]
-        if "hip" in action_mode and self.hip is None:
-            raise ValueError(f"model {m.name!r} has no torque actuator; action_mode {action_mode!r} needs one")
-        if "damping" in action_mode and not self.hydraulics:
-            raise ValueError(f"model {m.name!r} has no O element; action_mode {action_mode!r} needs one")
-        self.max_hip_torque = float(max_hip_torque if max_hip_torque is not None else (self.hip.limit if self.hip else 0.0))
-        n_act = {"hip": 1, "damping": 2, "hip+damping": 3}[action_mode]
-        self.action_space = spaces.Box(-1.0, 1.0, shape=(n_act,), dtype=np.float32)
-
+        self.max_hip_torque = hip[0].max_torque_Nm if hip else (
+            float(max_hip_torque) if max_hip_torque is not None else (self.hip.limit if self.hip else 0.0))
+        self.damping_bounds = damping_bounds
+        self.hydraulics = hydraulic_elements(m)
+        self._leg_length = float(m.meta.get("leg_length_m", 1.0))
+        self.falls = FallDetector(m, cs, self._leg_length, fall_height, max_knee_flexion)
+        self.fall_height = self.falls.fall_height_m
+        self.max_knee_flexion = self.falls.max_knee_flexion_rad
+        self.render_mode = render_mode
+        self._hip_x = self.falls.hip_x
         legs = m.meta.get("legs") or {}
-        self.leg_names = list(legs)
-        self.segments = [e for elems in legs.values() for e in elems
-                         if hasattr(m.element(e), "la")]  # bodies with an axis
-        cs = self.cs
-        self._seg_theta = [cs.index(m.element(e).nodes[1], "theta") for e in self.segments]
+        self.obs_layout = ObservationLayout(m, cs, legs, self._hip_x, self.hydraulics[0] if self.hydraulics else None)
+        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(len(self.obs_layout),), dtype=np.float64)
+        self.observation_names = self.obs_layout.names
+        self.segments = self.obs_layout.segments
         self._feet = m.feet
         #: the feet, in the order of ``info["ground_reaction_N"]``'s rows
         self.foot_names = [f.name for f in self._feet]
-        self._foot_nodes = {f.node for f in self._feet}
-        fall = fall_indices(m, cs)  # what _fallen watches, shared with the powered-gait search
-        self._hip_node = fall.hip_node
-        pros = legs.get("prosthetic")
-        self._pknee = (cs.index(m.element(pros[0]).nodes[1], "theta"), cs.index(m.element(pros[1]).nodes[1], "theta")) \
-            if pros and len(pros) >= 2 else None
-        self._knees = list(fall.knees.values())
-        self._hip_x = fall.hip_x
-        self._seg_theta = np.array(self._seg_theta, dtype=np.intp)
-        # runtime parameter slots the actions write
-        self._p_hip = cs.param(f"{self.hip.name}.u") if "hip" in action_mode else None
-        self._p_damping = [(cs.param(f"{o.name}.c_flex"), cs.param(f"{o.name}.c_ext")) for o in self.hydraulics] \
-            if "damping" in action_mode else []
-        self._hyd_ends = (cs.index(self.hydraulics[0].nodes[0], "x"), cs.index(self.hydraulics[0].nodes[2], "x")) \
-            if self.hydraulics else None
-        self._non_foot_y = fall.non_foot_y
-        n_obs = 2 * len(self.segments) + (3 if self.hydraulics and self._pknee else 0) + len(self._feet) + 1 + 3 + 1
-        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(n_obs,), dtype=np.float64)
         #: index of the observation's time since the last heel strike [s]
-        self.t_heel_index = n_obs - 5
+        self.t_heel_index = self.obs_layout.index("time_since_heel_strike")
         self.total_mass = float(cs.masses.reshape(-1, 3)[:, 0].sum())
         self._base_state: State | None = None
         self._viewer = None
-        self._reset_bookkeeping()
-
-    # ---------------------------------------------------------------------------------
-    def _reset_bookkeeping(self) -> None:
-        self.t_heel = 0.0
-        self.distance = 0.0
-        self.energy_spent = 0.0
-        self.positive_work = 0.0
-        self.hydraulic_work = 0.0
-        self.heel_strikes = 0
-        self.knee_events = 0
+        self.episode = Episode()
         self._events_seen = 0
         self.last_action = np.zeros(self.action_space.shape, dtype=np.float64)
 
+    # ---------------------------------------------------------------------------------
+    def obs_index(self, name: str) -> int:
+        """The index of observation entry ``name`` (see :attr:`observation_names`)."""
+        return self.obs_layout.index(name)
+
+    @property
+    def slope(self) -> float:
+        """The episode's slope [rad]."""
+        return self.episode.slope
+
     def nominal_action(self) -> np.ndarray:
         """The action with zero hip torque and the model's own damping."""
-        lo, hi = self.damping_bounds
-        a = []
-        if "hip" in self.action_mode:
-            a.append(0.0)
-        if "damping" in self.action_mode:
-            o = self.hydraulics[0]
-            a += [2 * (o.c_flex - lo) / (hi - lo) - 1, 2 * (o.c_ext - lo) / (hi - lo) - 1]
-        return np.array(a, dtype=np.float32)
+        return np.array(self.actions.nominal(), dtype=np.float32)
+
+    def damping_action(self, c_flex: float, c_ext: float) -> np.ndarray:
+        """The nominal action with damping ``c_flex``, ``c_ext`` [N·s/m]."""
+        part = self.actions.part(Damping)
+        if part is None:
+            raise ValueError(f"action_mode {self.action_mode!r} sets no damping; valid: modes with 'damping'")
+        a = self.nominal_action()
+        a[part[1]:part[1] + 2] = part[0].action_of(c_flex, c_ext)
+        return a
 
     def _apply_action(self, action: np.ndarray, p: np.ndarray) -> None:
         a = np.asarray(action, dtype=np.float64).reshape(-1)
@@ -304,15 +286,7 @@ class AmputeeWalkEnv(gym.Env):
                 raise ValueError(f"action {vals} contains NaN or infinity; actions must be finite numbers in [-1, 1]")
         vals = [min(max(x, -1.0), 1.0) for x in vals]
         self.last_action = np.array(vals)
-        k = 0
-        if self._p_hip is not None:
-            p[self._p_hip] = vals[0] * self.max_hip_torque
-            k = 1
-        if self._p_damping:
-            lo, hi = self.damping_bounds
-            for i_flex, i_ext in self._p_damping:
-                p[i_flex] = lo + (vals[k] + 1) / 2 * (hi - lo)
-                p[i_ext] = lo + (vals[k + 1] + 1) / 2 * (hi - lo)
+        self.actions.apply(vals, p)
 
     # ---------------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -325,16 +299,35 @@ class AmputeeWalkEnv(gym.Env):
         sim, cs = self.sim, self.cs
         slope = math.radians(rng.uniform(*self.slope_range)) if self.slope_range[1] > self.slope_range[0] else \
             math.radians(self.slope_range[0])
-        self.slope = slope
         if self._base_state is None:
             self._base_state = sim.initial_state()
         base = self._start_from(options)
         p = base.p.copy()
         gx, gy = self.model.gravity_vector(slope)
         p[cs.param("gravity.x")], p[cs.param("gravity.y")] = gx, gy
+        self._randomize_params(p, rng)
+        z, zd = base.z.copy(), base.zd.copy()
+        if self.reset_noise_scale > 0:
+            ang = np.array([nm.endswith(".theta") for nm in cs.z_names])
+            z[ang] += rng.uniform(-self.reset_noise_scale, self.reset_noise_scale, ang.sum())
+            zd[ang] += rng.uniform(-self.reset_noise_scale, self.reset_noise_scale, ang.sum())
+            z, zd = sim.project(z, zd, p, base.active)
+        self._apply_action(self.nominal_action(), p)
+        sim.reset(sim.make_state(z, zd, p, base.active))
+        q = sim.aux()["q"]
+        pinned = [f for f in self._feet if f.name in base.active]
+        self.episode = Episode(slope=slope, stance_x=float(q[cs.index(pinned[0].node, "x")]) if pinned
+                               else float("nan"))
+        self._events_seen = 0
+        self.last_action = np.zeros(self.action_space.shape, dtype=np.float64)
+        return self._obs(), {"slope_rad": slope}
+
+    def _randomize_params(self, p: np.ndarray, rng: np.random.Generator) -> None:
+        """Scale the randomised parameters in ``p`` by U(1 ± value) (``randomize``)."""
+        cs = self.cs
         for key, scale in self.randomize.items():
-            if key == "hat_mass" and f"{self._hat_name()}.m" in cs.param_index:
-                i = cs.param(f"{self._hat_name()}.m")
+            if key == "hat_mass" and "hat.m" in cs.param_index:
+                i = cs.param("hat.m")
                 p[i] = cs.param_defaults[i] * rng.uniform(1 - scale, 1 + scale)
             elif key == "foot_mass":
                 for f in self.model.elements:
@@ -346,25 +339,6 @@ class AmputeeWalkEnv(gym.Env):
                     for c in ("c_flex", "c_ext"):
                         i = cs.param(f"{o.name}.{c}")
                         p[i] = cs.param_defaults[i] * rng.uniform(1 - scale, 1 + scale)
-        z, zd = base.z.copy(), base.zd.copy()
-        if self.reset_noise_scale > 0:
-            ang = np.array([nm.endswith(".theta") for nm in cs.z_names])
-            z[ang] += rng.uniform(-self.reset_noise_scale, self.reset_noise_scale, ang.sum())
-            zd[ang] += rng.uniform(-self.reset_noise_scale, self.reset_noise_scale, ang.sum())
-            rows = active_rows(cs, base.active)
-            z, _ = correct_positions(cs, z, p, rows)
-            zd = project_velocities(cs, z, cs.phi_jacobian(z, p) @ zd, np.ones(cs.nq, dtype=bool), p, rows)
-        self._apply_action(self.nominal_action(), p)
-        sim.reset(sim.make_state(z, zd, p, base.active))
-        self._reset_bookkeeping()
-        self._nominal_p = p.copy()
-        self._x_hip = self._hip_xy()[0]
-        q, _ = self._q_qd()
-        pinned = [f for f in self._feet if f.name in base.active]
-        self._stance_x = float(q[cs.index(pinned[0].node, "x")]) if pinned else float("nan")
-        self._first_obs_time = 0.0
-        obs = self._obs()
-        return obs, {"slope_rad": slope}
 
     def _start_from(self, options: dict | None) -> State:
         if not options:
@@ -379,80 +353,39 @@ class AmputeeWalkEnv(gym.Env):
         if s.z.shape != (self.cs.n,) or s.p.shape != self.cs.param_defaults.shape:
             raise ValueError(f"reset option 'state' has {s.z.size} coordinates and {s.p.size} parameters; the "
                              f"env's model {self.model_name!r} has {self.cs.n} and {self.cs.param_defaults.size}")
+        if not all(np.all(np.isfinite(a)) for a in (s.z, s.zd, s.p)):
+            raise ValueError("reset option 'state' has non-finite coordinates, rates or parameters")
         pinned = [f.name for f in self._feet if f.name in s.active]
         if len(pinned) != 1:
             raise ValueError(f"reset option 'state' has feet {pinned} pinned; an episode starts in single stance")
         return s
 
-    def _hat_name(self) -> str:
-        return next((el.name for el in self.model.elements if el.name == "hat"), "hat")
-
-    def _q_qd(self) -> tuple[np.ndarray, np.ndarray]:
-        """Absolute q and q̇ of the current state (from the step's own aux when it has one)."""
-        aux = self.sim.aux()
-        return aux["q"], aux["qd"]
-
-    def _lead(self) -> float:
+    def gravity_lead_m(self) -> float:
         """−M_g/(m g) [m] about the single stance foot (0 in double support or flight)."""
         s = self.sim.state
         pinned = [f for f in self._feet if f.name in s.active]
         if len(pinned) != 1:
             return 0.0
-        q, qd = self._q_qd()  # the step's own aux: no second evaluation
+        aux = self.sim.aux()  # the step's own aux: no second evaluation
+        q, qd = aux["q"], aux["qd"]
         i = self.cs.index(pinned[0].node, "x")
         _, Mg = angular_momentum(self.sim, s, (float(q[i]), float(q[i + 1])), q, qd)
         return -Mg / (self.total_mass * self.model.gravity)
 
-    def _hip_xy(self) -> np.ndarray:
-        q, _ = self._q_qd()
-        i = self._hip_x
-        return q[i:i + 2]
-
-    def _hydraulic_length(self, q: np.ndarray, qd: np.ndarray) -> tuple[float, float]:
-        """Length [m] of the first O element and its rate [m/s]."""
-        ia, ib = self._hyd_ends
-        dx, dy = q[ia] - q[ib], q[ia + 1] - q[ib + 1]
-        L = math.hypot(dx, dy)
-        return L, (dx * (qd[ia] - qd[ib]) + dy * (qd[ia + 1] - qd[ib + 1])) / L
-
     def _obs(self) -> np.ndarray:
         s = self.sim.state
-        q, qd = self._q_qd()
-        out = np.empty(self.observation_space.shape[0])
-        ns = len(self._seg_theta)
-        out[:ns] = q[self._seg_theta]
-        out[ns:2 * ns] = qd[self._seg_theta]
-        k = 2 * ns
-        if self.hydraulics and self._pknee:
-            L, Ld = self._hydraulic_length(q, qd)
-            out[k:k + 3] = (q[self._pknee[0]] - q[self._pknee[1]], L, Ld)
-            k += 3
-        for f in self._feet:
-            out[k] = 1.0 if f.name in s.active else 0.0
-            k += 1
-        i = self._hip_x
-        out[k:k + 5] = (s.t - self.t_heel, qd[i], qd[i + 1], q[i + 1], self.slope)
-        return out
-
-    def _fallen(self) -> str | None:
-        q, _ = self._q_qd()
-        if q[self._hip_x + 1] < self.fall_height:
-            return "hip below the fall height"
-        y = q[self._non_foot_y]
-        if y.min() < 0.0:
-            low = np.flatnonzero(y < 0.0)
-            return f"node {self.model.nodes[self._non_foot_y[low[0]] // 3]} touched the ground"
-        for a, b in self._knees:
-            if q[a] - q[b] > self.max_knee_flexion:
-                return "knee flexed past the limit"
-        return None
+        aux = self.sim.aux()
+        return self.obs_layout.fill(aux["q"], aux["qd"], s.active, s.t - self.episode.t_heel, self.episode.slope)
 
     def step(self, action):
+        if self.sim.state is None:
+            raise RuntimeError("call reset() before step()")
         sim, cs = self.sim, self.cs
         s0 = sim.state
+        ep = self.episode
         # positions do not depend on the action's parameters: read before they change.
         # Python floats: the info pickles to vector envs' parents
-        x0 = float(self._hip_xy()[0])
+        x0 = float(sim.aux()["q"][self._hip_x])
         p = s0.p.copy()
         self._apply_action(action, p)
         sim.set_params(p)
@@ -471,39 +404,30 @@ class AmputeeWalkEnv(gym.Env):
         impact_J = 0.0
         for ev in ev_new:
             if ev.kind == "heel_strike":
-                self.heel_strikes += 1
+                ep.heel_strikes += 1
                 impact_J += float(ev.data.get("impact_energy_loss_J", 0.0))
-                self.t_heel = ev.t
+                ep.t_heel = ev.t
                 x_new = float(ev.data["x"])
-                if math.isfinite(self._stance_x):
-                    step_lengths.append(x_new - self._stance_x)
-                self._stance_x = x_new
+                if math.isfinite(ep.stance_x):
+                    step_lengths.append(x_new - ep.stance_x)
+                ep.stance_x = x_new
             elif ev.kind in ("knee_stop_on", "constraint_on"):
-                self.knee_events += 1
+                ep.knee_events += 1
         dt = self.control_dt
-        x1 = float(self._hip_xy()[0])
+        aux = sim.aux()
+        x1 = float(aux["q"][self._hip_x])
         v = (x1 - x0) / dt
-        P_act = pos_work / dt
-        P_hyd = hyd / dt
         weight = self.total_mass * self.model.gravity
-        terms = {"forward": self.w_forward * v, "energy": -self.w_energy * (P_act + P_hyd) / weight,
-                 "alive": self.w_alive}
-        if self.w_step:
-            terms["step_length"] = self.w_step * float(sum(min(max(L, 0.0), self._leg_length) ** 2 for L in step_lengths))
-        if self.w_impact:
-            terms["impact"] = -self.w_impact * impact_J / (weight * dt)
-        if self.w_lead:
-            terms["lead"] = self.w_lead * self._lead()
-        reward = float(sum(terms.values()))
-        self.distance += x1 - x0
-        self.energy_spent += (pos_work + hyd)
-        self.positive_work += pos_work
-        self.hydraulic_work += hyd
-        reason = self._fallen() if solver_error is None else "solver failure"
+        reason = self.falls.reason(aux["q"]) if solver_error is None else "solver failure"
         terminated = reason is not None
-        if terminated and solver_error is None:
-            terms["alive"] = 0.0
-            reward = float(sum(terms.values()))
+        reward, terms = self.reward(StepOutcome(
+            env=self, dt_s=dt, velocity_m_s=v, positive_work_J=pos_work, hydraulic_work_J=hyd, weight_N=weight,
+            leg_length_m=self._leg_length, step_lengths_m=step_lengths, impact_loss_J=impact_J,
+            healthy=not (terminated and solver_error is None)))
+        ep.distance += x1 - x0
+        ep.energy_spent += (pos_work + hyd)
+        ep.positive_work += pos_work
+        ep.hydraulic_work += hyd
         s = sim.state
         grf = np.zeros((len(self._feet), 2))
         for k, f in enumerate(self._feet):
@@ -511,11 +435,12 @@ class AmputeeWalkEnv(gym.Env):
                 for r, c in zip(cs.pin_rows[f.name], f.coords):
                     grf[k, 0 if c == "x" else 1] = -s.lam[r]
         info = {
-            "reward_terms": terms, "velocity_m_s": v, "actuator_power_W": P_act, "hydraulic_power_W": P_hyd,
-            "distance_m": self.distance, "cost_of_transport": self.energy_spent / (weight * self.distance)
-            if self.distance > 1e-9 else float("nan"),
-            "positive_actuator_work_J": self.positive_work, "hydraulic_work_J": self.hydraulic_work,
-            "steps": s.steps, "heel_strikes": self.heel_strikes, "knee_stop_events": self.knee_events,
+            "reward_terms": terms, "velocity_m_s": v, "actuator_power_W": pos_work / dt,
+            "hydraulic_power_W": hyd / dt, "distance_m": ep.distance,
+            "cost_of_transport": ep.energy_spent / (weight * ep.distance)
+            if ep.distance > 1e-9 else float("nan"),
+            "positive_actuator_work_J": ep.positive_work, "hydraulic_work_J": ep.hydraulic_work,
+            "steps": s.steps, "heel_strikes": ep.heel_strikes, "knee_stop_events": ep.knee_events,
             "ground_reaction_N": grf, "time_s": s.t,
         }
         if ev_new:  # only on steps with events: a key less to merge in vector envs on most steps
@@ -535,20 +460,26 @@ class AmputeeWalkEnv(gym.Env):
 
     # ---------------------------------------------------------------------------------
     def get_state(self) -> dict[str, Any]:
-        """Everything a step depends on: the simulation state and the episode counters."""
-        return {"sim": self.sim.state.copy(), "t_heel": self.t_heel, "distance": self.distance,
-                "energy_spent": self.energy_spent, "heel_strikes": self.heel_strikes,
-                "positive_work": self.positive_work, "hydraulic_work": self.hydraulic_work,
-                "knee_events": self.knee_events, "slope": self.slope}
+        """Everything a step depends on: the simulation state and the episode's
+        bookkeeping (copies)."""
+        if self.sim.state is None:
+            raise RuntimeError("call reset() before get_state()")
+        return {"sim": self.sim.get_state(), "episode": replace(self.episode),
+                "last_action": self.last_action.copy()}
 
     def set_state(self, state: dict[str, Any]) -> np.ndarray:
         """Restore a state from :meth:`get_state` (exactly); returns its observation."""
-        self.sim.set_state(state["sim"])
+        if not (isinstance(state, dict) and isinstance(state.get("sim"), State)
+                and isinstance(state.get("episode"), Episode)):
+            raise ValueError("set_state takes the dictionary that get_state returns")
+        s = state["sim"]
+        if s.z.shape != (self.cs.n,) or s.p.shape != self.cs.param_defaults.shape:
+            raise ValueError(f"the state has {s.z.size} coordinates and {s.p.size} parameters; the env's model "
+                             f"{self.model_name!r} has {self.cs.n} and {self.cs.param_defaults.size}")
+        self.sim.set_state(s)
         self._events_seen = 0
-        self.t_heel, self.distance = state["t_heel"], state["distance"]
-        self.energy_spent, self.heel_strikes = state["energy_spent"], state["heel_strikes"]
-        self.knee_events, self.slope = state["knee_events"], state["slope"]
-        self.positive_work, self.hydraulic_work = state["positive_work"], state["hydraulic_work"]
+        self.episode = replace(state["episode"])
+        self.last_action = np.array(state.get("last_action", self.last_action), dtype=np.float64)
         return self._obs()
 
     def __getstate__(self) -> dict[str, Any]:
@@ -585,3 +516,57 @@ class AmputeeWalkEnv(gym.Env):
         if self._viewer is not None:
             self._viewer.close()
             self._viewer = None
+
+
+# -------------------------------------------------------------------------------------
+# argument checks: each names the argument and what would be valid
+# -------------------------------------------------------------------------------------
+def _is_number(v: Any) -> bool:
+    return not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(v)
+
+
+def _check_damping_bounds(bounds: Any) -> tuple[float, float]:
+    """``damping_bounds`` [N·s/m]: two finite numbers with 0 <= low < high."""
+    if not (isinstance(bounds, (tuple, list)) and len(bounds) == 2 and all(_is_number(b) for b in bounds)
+            and 0 <= bounds[0] < bounds[1]):
+        raise ValueError(f"damping_bounds={bounds!r} must be two finite numbers with 0 <= low < high (N s/m)")
+    return float(bounds[0]), float(bounds[1])
+
+
+def _check_noise_scale(scale: Any) -> float:
+    """``reset_noise_scale`` [rad, rad/s]: a finite number in [0, 0.5]."""
+    if not (_is_number(scale) and 0 <= scale <= 0.5):
+        raise ValueError(f"reset_noise_scale={scale!r} must be a number in [0, 0.5] (rad and rad/s; 0 turns the "
+                         "noise off)")
+    return float(scale)
+
+
+def _check_randomize(randomize: Any) -> dict[str, float]:
+    """``randomize``: keys of :data:`RANDOMIZE_KEYS`, each a fraction in [0, 1)."""
+    if randomize is None:
+        return {}
+    if not isinstance(randomize, dict):
+        raise ValueError(f"randomize={randomize!r} must be a mapping of {list(RANDOMIZE_KEYS)} to fractions")
+    for k, v in randomize.items():
+        if k not in RANDOMIZE_KEYS:
+            raise ValueError(f"randomize key {k!r}; valid: {', '.join(repr(x) for x in RANDOMIZE_KEYS)}")
+        if not (_is_number(v) and 0 <= v < 1):
+            raise ValueError(f"randomize[{k!r}] = {v!r} must be a fraction in [0, 1): {RANDOMIZE_KEYS[k]} is "
+                             "scaled by U(1 - value, 1 + value), which must stay positive")
+    return {k: float(v) for k, v in randomize.items()}
+
+
+def _check_slope(slope_deg: Any, model_slope_rad: float) -> tuple[float, float]:
+    """``slope_deg``: None (the model's), a number, or a (low, high) pair, in [-10, 10]."""
+    if slope_deg is None:
+        lo = hi = math.degrees(model_slope_rad)
+    elif _is_number(slope_deg):
+        lo = hi = float(slope_deg)
+    elif isinstance(slope_deg, (tuple, list)) and len(slope_deg) == 2 and all(_is_number(x) for x in slope_deg):
+        lo, hi = float(slope_deg[0]), float(slope_deg[1])
+    else:
+        raise ValueError(f"slope_deg={slope_deg!r} must be a number of degrees, a (low, high) pair of them, or "
+                         "None for the model's own slope")
+    if not (-10 <= lo <= hi <= 10):
+        raise ValueError(f"slope_deg={slope_deg!r}: slopes must lie in [-10, 10] degrees, low <= high")
+    return lo, hi

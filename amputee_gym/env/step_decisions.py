@@ -15,11 +15,12 @@ strike, so that evaluation runs at the control rate with the same held actions.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any, Callable
 
 import gymnasium as gym
 import numpy as np
+
+from .swing import HipSwing, SwingLaw
 
 #: ``decision`` values of a training config: one action per control step; one per
 #: walking step with the held steps' rewards summed; or averaged (see HeelStrikeDecisions)
@@ -87,35 +88,32 @@ def hold_until_heel_strike(policy: Callable[[np.ndarray, Any], np.ndarray], max_
 
 
 # -------------------------------------------------------------------------------------
-# a low-level hip swing controller whose parameters are the decision
+# the PD hip swing law (amputee_gym/env/swing.py), with its parameters as the decision
 # -------------------------------------------------------------------------------------
-#: the swing controller's parameters and their ranges: target angle of the swing thigh
-#: ahead of the stance thigh [rad], stiffness [N·m/rad], damping [N·m·s/rad], and a
-#: push torque on the swing thigh for the first ``SWING_PUSH_S`` of the step [N·m]
+#: the swing law's parameters and their ranges: target angle of the swing thigh ahead
+#: of the stance thigh [rad], stiffness [N·m/rad], damping [N·m·s/rad], and a push
+#: torque on the swing thigh for the first ``SWING_PUSH_S`` of the step [N·m]
 SWING_PARAMS = (("target_rad", 0.1, 0.7), ("kp_Nm_per_rad", 0.0, 200.0), ("kd_Nms_per_rad", 0.0, 20.0),
                 ("push_Nm", -30.0, 60.0))
-SWING_PUSH_S = 0.15
 
 
 class HipSwingActions(gym.ActionWrapper):
-    """Actions that set a PD hip swing controller instead of the hip torque.
+    """Actions that set the PD hip swing law (:class:`~amputee_gym.env.swing.SwingLaw`)
+    instead of the hip torque.
 
     The action is ``len(SWING_PARAMS)`` numbers in [-1, 1] (mapped linearly onto the
     ranges of :data:`SWING_PARAMS`), followed by the env's damping entries, if its
-    action mode has them. Each control step the torque is
-
-    ``τ = kp (target − φ) − kd φ̇ + push·[t since heel strike < SWING_PUSH_S]``,
-
-    on the swing thigh (the reaction on the stance thigh), with φ the angle of the
-    swing thigh ahead of the stance thigh [rad], clipped to the env's hip torque limit.
-    With :class:`HeelStrikeDecisions` outside it, the agent chooses the controller once
-    per walking step: the swing target sets where the foot lands.
+    action mode has them. Each control step the law's torque, clipped to the env's hip
+    torque limit, drives the hip. With :class:`HeelStrikeDecisions` outside it, the
+    agent chooses the law once per walking step: the swing target sets where the foot
+    lands.
     """
 
     def __init__(self, env: gym.Env):
         super().__init__(env)
-        self.geometry = swing_geometry(env.unwrapped)
-        self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(self.geometry.n_action,), dtype=np.float32)
+        self.swing = HipSwing(env.unwrapped)
+        self.n_action = len(SWING_PARAMS) + env.unwrapped.action_space.shape[0] - 1
+        self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(self.n_action,), dtype=np.float32)
         self._obs = None
 
     def reset(self, **kw):
@@ -129,63 +127,19 @@ class HipSwingActions(gym.ActionWrapper):
         return obs, r, term, trunc, info
 
     def action(self, action):
-        return swing_action(action, self._obs, self.env.unwrapped, self.geometry)
+        return swing_action(action, self._obs, self.swing, self.n_action)
 
 
-@dataclass(frozen=True)
-class SwingGeometry:
-    """Where the swing controller reads an env's observation: per foot (in the env's
-    ``foot_names`` order) the indices of its leg's thigh angle, thigh rate and stance
-    flag; the foot whose thigh + hip torque swings forward; the action's length."""
-
-    legs: tuple[tuple[int, int, int], tuple[int, int, int]]
-    plus: str
-    n_action: int
-
-
-def swing_geometry(env: Any) -> SwingGeometry:
-    """The :class:`SwingGeometry` of an (unwrapped) AmputeeWalkEnv, with clear errors
-    for one the controller cannot drive."""
-    if "hip" not in env.action_mode:
-        raise ValueError(f"HipSwingActions needs an action mode with hip torque; the env has {env.action_mode!r}")
-    legs = env.model.meta.get("legs") or {}
-    feet = env.foot_names
-    if sorted(legs) != sorted(feet) or len(feet) != 2:
-        raise ValueError(f"model {env.model_name!r}: HipSwingActions needs two legs named as its feet "
-                         f"(legs {sorted(legs)}, feet {feet})")
-    ns = len(env.segments)
-    stance0 = 2 * ns + (3 if env.hydraulics and env._pknee else 0)
-    idx = []
-    for name in feet:
-        k = env.segments.index(legs[name][0])
-        idx.append((k, ns + k, stance0 + feet.index(name)))
-    # + hip torque swings the thigh of the leg whose node carries the actuator
-    plus = next(name for name in feet if env.hip.node in env.model.element(legs[name][0]).nodes)
-    return SwingGeometry((idx[0], idx[1]), plus, len(SWING_PARAMS) + env.action_space.shape[0] - 1)
-
-
-def swing_parameters(action: np.ndarray) -> dict[str, float]:
-    """The controller parameters [SI units] of an action's first entries."""
+def swing_law(action: np.ndarray) -> SwingLaw:
+    """The swing law [SI units] of an action's first ``len(SWING_PARAMS)`` entries."""
     a = np.clip(np.asarray(action, dtype=np.float64)[:len(SWING_PARAMS)], -1.0, 1.0)
-    return {name: lo + (x + 1) / 2 * (hi - lo) for (name, lo, hi), x in zip(SWING_PARAMS, a)}
+    return SwingLaw(**{name: lo + (x + 1) / 2 * (hi - lo) for (name, lo, hi), x in zip(SWING_PARAMS, a)})
 
 
-def swing_action(action: np.ndarray, obs: np.ndarray, env: Any, geometry: SwingGeometry) -> np.ndarray:
-    """The env action (normalised hip torque, then damping) of a swing-controller action."""
+def swing_action(action: np.ndarray, obs: np.ndarray, swing: HipSwing, n_action: int) -> np.ndarray:
+    """The env action (normalised hip torque, then damping) of a swing-law action."""
     a = np.asarray(action, dtype=np.float64)
-    if a.shape != (geometry.n_action,):
-        raise ValueError(f"swing-controller action has shape {a.shape}; expected ({geometry.n_action},)")
-    p = swing_parameters(a)
-    (ta, ra, sa), (tb, rb, sb) = geometry.legs
-    a_stance = obs[sa] > 0.5
-    # swing thigh minus stance thigh, in the direction the + torque drives
-    if a_stance:
-        phi, phid, swing = obs[tb] - obs[ta], obs[rb] - obs[ra], env.foot_names[1]
-    else:
-        phi, phid, swing = obs[ta] - obs[tb], obs[ra] - obs[rb], env.foot_names[0]
-    tau = p["kp_Nm_per_rad"] * (p["target_rad"] - phi) - p["kd_Nms_per_rad"] * phid
-    if obs[env.t_heel_index] < SWING_PUSH_S:
-        tau += p["push_Nm"]
-    sign = 1.0 if swing == geometry.plus else -1.0
-    hip = float(np.clip(sign * tau / env.max_hip_torque, -1.0, 1.0))
+    if a.shape != (n_action,):
+        raise ValueError(f"swing-law action has shape {a.shape}; expected ({n_action},)")
+    hip = swing.action_entry(obs, swing_law(a))
     return np.concatenate([[hip], np.clip(a[len(SWING_PARAMS):], -1.0, 1.0)]).astype(np.float32)

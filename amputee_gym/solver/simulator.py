@@ -165,6 +165,17 @@ class Simulator:
         s.energy = EnergyLedger(E0=self.total_energy(s))
         return s
 
+    def project(self, z: np.ndarray, zd: np.ndarray, p: np.ndarray,
+                active: frozenset[str]) -> tuple[np.ndarray, np.ndarray]:
+        """Coordinates ``z`` corrected onto h = 0 and rates ``zd`` projected onto
+        B ż = 0 for the constraints in force with ``active`` (a perturbed state made
+        consistent)."""
+        cs = self.cs
+        rows = active_rows(cs, frozenset(active))
+        z, _ = correct_positions(cs, z, p, rows)
+        zd = project_velocities(cs, z, cs.phi_jacobian(z, p) @ zd, np.ones(cs.nq, dtype=bool), p, rows)
+        return z, zd
+
     def reset(self, state: State | None = None, **kw: Any) -> State:
         """Start a run from ``state`` (copied) or from the model's placed start state
         (``kw`` as :meth:`initial_state`). The contact bookkeeping starts afresh: no foot

@@ -8,9 +8,7 @@ env:
   action_mode: damping
   slope_deg: [2.25, 2.75]
   control_dt: 0.02
-  forward_reward_weight: 0.2
-  energy_cost_weight: 0.0
-  alive_bonus: 1.0
+  reward_weights: {forward: 0.2, energy: 0.0, alive: 1.0}
   damping_bounds: [0.0, 3000.0]
   reset_noise_scale: 0.002
 eval_env:

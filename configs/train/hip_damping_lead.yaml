@@ -13,12 +13,7 @@ env:
   action_mode: hip+damping
   slope_deg: 0.0
   control_dt: 0.02
-  forward_reward_weight: 6.0
-  step_length_reward_weight: 200.0
-  impact_loss_weight: 20.0
-  lead_reward_weight: 50.0
-  energy_cost_weight: 0.5
-  alive_bonus: 0.5
+  reward_weights: {forward: 6.0, step_length: 200.0, impact: 20.0, lead: 50.0, energy: 0.5, alive: 0.5}
   max_hip_torque: 60.0
   damping_bounds: [0.0, 3000.0]
   reset_noise_scale: 0.002

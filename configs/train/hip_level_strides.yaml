@@ -9,10 +9,7 @@ env:
   action_mode: hip
   slope_deg: 0.0
   control_dt: 0.02
-  forward_reward_weight: 6.0
-  step_length_reward_weight: 200.0
-  energy_cost_weight: 0.5
-  alive_bonus: 0.5
+  reward_weights: {forward: 6.0, step_length: 200.0, energy: 0.5, alive: 0.5}
   max_hip_torque: 60.0
   reset_noise_scale: 0.002
 max_episode_steps: 1000

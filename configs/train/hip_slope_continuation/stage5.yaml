@@ -9,9 +9,7 @@ env:
   - 0.0
   - 0.5
   control_dt: 0.02
-  forward_reward_weight: 3.0
-  energy_cost_weight: 0.5
-  alive_bonus: 0.5
+  reward_weights: {forward: 3.0, energy: 0.5, alive: 0.5}
   max_hip_torque: 60.0
   reset_noise_scale: 0.002
 max_episode_steps: 1000

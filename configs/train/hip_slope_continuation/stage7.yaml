@@ -10,12 +10,9 @@ env:
   action_mode: hip
   slope_deg: 0.0
   control_dt: 0.02
-  forward_reward_weight: 6.0
-  energy_cost_weight: 0.25
-  alive_bonus: 0.5
+  reward_weights: {forward: 6.0, energy: 0.25, alive: 0.5, step_length: 200.0}
   max_hip_torque: 60.0
   reset_noise_scale: 0.002
-  step_length_reward_weight: 200.0
 max_episode_steps: 1000
 n_envs: 8
 envs_per_worker: 4

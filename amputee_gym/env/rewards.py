@@ -1,0 +1,153 @@
+"""The reward of ``AmputeeWalk-v0`` as a registry of named terms.
+
+Per control step of length Δ the reward is ``Σ w_name · term_name(step)`` over the
+terms whose weight is non-zero; the weights come from the env's
+``reward_weights={name: weight}`` over :data:`DEFAULT_WEIGHTS`. Each weighted term is
+reported in ``info["reward_terms"]``.
+
+| name | term | unit | default weight |
+|---|---|---|---|
+| ``forward`` | ``v``: hip displacement along the slope over Δ, divided by Δ | m/s | 1.0 |
+| ``energy`` | ``−(P_act⁺ + P_hyd) / (m g)``: positive actuator power and hydraulic dissipation, averaged over Δ, per body weight (so their ratio to ``v`` is a mechanical cost of transport) | m/s | 1.0 |
+| ``alive`` | 1 on every step that does not end in a fall | 1 | 0.1 |
+| ``step_length`` | ``L²`` at each heel strike, ``L`` the new foot's distance ahead of the old stance foot clipped to [0, leg length]; summed over a walk it is ``L̄ ·`` distance, so at one speed it favours fewer, longer steps | m² | 0 |
+| ``impact`` | ``−ΔT_impact / (m g Δ)``: the kinetic energy the step's heel strikes took, per body weight and Δ | m/s | 0 |
+| ``lead`` | ``−M_g / (m g)`` in single stance: gravity's moment about the stance foot at the step's end, per body weight; on level ground the centre of mass's lead over the stance foot | m | 0 |
+
+A new term is one function of a :class:`StepOutcome` and one :func:`register` call
+(``docs/extending.md``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Callable
+
+if TYPE_CHECKING:
+    from .amputee_walk import AmputeeWalkEnv
+
+
+@dataclass
+class StepOutcome:
+    """What one control step did, as the reward terms read it."""
+
+    env: "AmputeeWalkEnv"
+    dt_s: float
+    velocity_m_s: float
+    positive_work_J: float
+    hydraulic_work_J: float
+    weight_N: float
+    leg_length_m: float
+    step_lengths_m: list[float] = field(default_factory=list)
+    impact_loss_J: float = 0.0
+    #: False when the step ends in a fall (not on a solver failure)
+    healthy: bool = True
+
+
+@dataclass(frozen=True)
+class RewardTerm:
+    """A named reward term: ``fn(outcome) -> value``, in ``unit``."""
+
+    name: str
+    fn: Callable[[StepOutcome], float]
+    unit: str
+    default_weight: float
+    doc: str
+
+
+#: term name -> RewardTerm, in the order the reward sums them
+REWARD_TERMS: dict[str, RewardTerm] = {}
+
+
+def register(name: str, unit: str, default_weight: float = 0.0):
+    """Decorator: register ``fn(outcome) -> float`` as the reward term ``name``."""
+
+    def deco(fn: Callable[[StepOutcome], float]) -> Callable[[StepOutcome], float]:
+        if name in REWARD_TERMS:
+            raise ValueError(f"a reward term named {name!r} is registered already")
+        REWARD_TERMS[name] = RewardTerm(name, fn, unit, float(default_weight), (fn.__doc__ or "").strip())
+        return fn
+
+    return deco
+
+
+def unregister(name: str) -> None:
+    """Remove the reward term ``name`` from the registry."""
+    REWARD_TERMS.pop(name)
+
+
+@register("forward", "m/s", 1.0)
+def forward(o: StepOutcome) -> float:
+    """Hip speed along the slope over the step [m/s]."""
+    return o.velocity_m_s
+
+
+@register("energy", "m/s", 1.0)
+def energy(o: StepOutcome) -> float:
+    """Positive actuator power plus hydraulic dissipation per body weight, negated [m/s]."""
+    return -(o.positive_work_J / o.dt_s + o.hydraulic_work_J / o.dt_s) / o.weight_N
+
+
+@register("alive", "1", 0.1)
+def alive(o: StepOutcome) -> float:
+    """1 unless the step ends in a fall."""
+    return 1.0 if o.healthy else 0.0
+
+
+@register("step_length", "m^2")
+def step_length(o: StepOutcome) -> float:
+    """Σ L² over the step's heel strikes, L clipped to [0, leg length] [m²]."""
+    return float(sum(min(max(L, 0.0), o.leg_length_m) ** 2 for L in o.step_lengths_m))
+
+
+@register("impact", "m/s")
+def impact(o: StepOutcome) -> float:
+    """Kinetic energy taken by the step's heel strikes per body weight and step, negated [m/s]."""
+    return -(o.impact_loss_J / (o.weight_N * o.dt_s))
+
+
+@register("lead", "m")
+def lead(o: StepOutcome) -> float:
+    """−M_g/(m g) about the single stance foot at the step's end [m] (0 otherwise)."""
+    return o.env.gravity_lead_m()
+
+
+DEFAULT_WEIGHTS = {name: t.default_weight for name, t in REWARD_TERMS.items()}
+
+#: keyword arguments of earlier releases -> their key in ``reward_weights``
+RENAMED_KEYWORDS = {"forward_reward_weight": "forward", "energy_cost_weight": "energy", "alive_bonus": "alive",
+                    "step_length_reward_weight": "step_length", "impact_loss_weight": "impact",
+                    "lead_reward_weight": "lead"}
+
+
+def resolve_weights(weights: dict[str, Any] | None) -> dict[str, float]:
+    """The weights in force: the registry's defaults overridden by ``weights``; every
+    weight a finite number >= 0, every name a registered term."""
+    if weights is None:
+        weights = {}
+    if not isinstance(weights, dict):
+        raise ValueError(f"reward_weights={weights!r} must be a mapping of term name to weight; terms: "
+                         f"{list(REWARD_TERMS)}")
+    out = {name: t.default_weight for name, t in REWARD_TERMS.items()}
+    for name, w in weights.items():
+        if name not in REWARD_TERMS:
+            raise ValueError(f"reward_weights: unknown term {name!r}; terms: {list(REWARD_TERMS)}")
+        if isinstance(w, bool) or not isinstance(w, (int, float)) or not (math.isfinite(w) and w >= 0):
+            raise ValueError(f"reward_weights[{name!r}] = {w!r} must be a finite number >= 0 "
+                             f"(the term's sign is built in; its unit is {REWARD_TERMS[name].unit})")
+        out[name] = float(w)
+    return out
+
+
+class Reward:
+    """The weighted sum of the registered terms with non-zero weight."""
+
+    def __init__(self, weights: dict[str, float]):
+        self.weights = dict(weights)
+        self._terms = [(REWARD_TERMS[n], w) for n, w in self.weights.items() if w != 0.0]
+
+    def __call__(self, o: StepOutcome) -> tuple[float, dict[str, float]]:
+        """(reward, {name: weighted term})."""
+        terms = {t.name: w * t.fn(o) for t, w in self._terms}
+        return float(sum(terms.values())), terms
