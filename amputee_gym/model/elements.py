@@ -10,13 +10,24 @@ damping in N·s/m, hinge friction in N·m·s/rad, angles in rad inside the code.
 
 Geometry (SPEC §1): ``e(θ) = (−sin θ, cos θ)``; a rigid body with centre ``c`` has
 ``r_a = r_c + l_a e(θ_c)`` and ``r_b = r_c − l_b e(θ_c)``.
+
+Each class also carries its own hooks, so that the rest of the package never asks
+an element for its type: :meth:`Element.validate` (its parameters),
+:meth:`Element.place`, :meth:`Element.propagate` and :meth:`Element.reach_back`
+(the initial placing), :meth:`Element.strokes` (drawing), and declared properties
+(:attr:`Element.has_axis`, :attr:`Element.is_segment`,
+:attr:`Element.axis_angle_offset`, :attr:`Element.is_hydraulic`). A class enters
+:data:`ELEMENT_TYPES`, which the model loaders read, through
+:func:`register_element`; ``docs/extending.md`` gives the recipe.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Any, ClassVar
+import math
+from dataclasses import dataclass, fields, is_dataclass
+from typing import Any, ClassVar, TypeVar
 
+import numpy as np
 import sympy as sp
 
 
@@ -90,33 +101,103 @@ def _rigid_kinetic(C: Coordinates, m: float, J: float, node: str) -> sp.Expr:
     return sp.Rational(1, 2) * m * (v[0] ** 2 + v[1] ** 2) + sp.Rational(1, 2) * J * C.thd(node) ** 2
 
 
+def e_num(theta: float) -> np.ndarray:
+    """Unit vector at angle θ [rad] from +Y, anticlockwise, as numbers (SPEC §1)."""
+    return np.array([-math.sin(theta), math.cos(theta)])
+
+
 class ElementError(ValueError):
     """A model element is ill-defined; the message names the element and the field."""
 
 
+#: Colours (RGB, 0–255) of the drawn element kinds, after source Fig. 4.11: R black,
+#: F red, O green; S and D distinct (blue, grey).
+ELEMENT_COLOURS: dict[str, tuple[int, int, int]] = {
+    "R": (20, 20, 20), "F": (200, 30, 30), "O": (30, 160, 60), "S": (40, 90, 220), "D": (120, 120, 120),
+}
+
+
+@dataclass(frozen=True)
+class Stroke:
+    """One line of an element's drawing: a polyline through ``nodes`` in ``colour``
+    (RGB, 0–255); ``heavy`` lines (the free rigid bodies) are drawn thicker."""
+
+    nodes: tuple[str, ...]
+    colour: tuple[int, int, int]
+    heavy: bool = False
+
+
+@dataclass
+class Placement:
+    """What the initial placing has fixed so far: node positions ``xy`` [m] (slope
+    frame) and node angles ``th`` [rad] from the Y axis."""
+
+    xy: dict[str, np.ndarray]
+    th: dict[str, float]
+
+
 @dataclass
 class Element:
-    """Base class: one element of the multibody model."""
+    """Base class: one element of the multibody model.
+
+    A subclass declares its type letter ``TYPE``, its node counts ``N_NODES`` and its
+    parameters ``PARAMS`` (dataclass fields with defaults), writes its energies and
+    constraints, and overrides the hooks below where the defaults do not fit; then
+    :func:`register_element` makes the model loaders know it.
+    """
 
     name: str
     nodes: tuple[str, ...]
     TYPE: ClassVar[str] = "?"
     N_NODES: ClassVar[tuple[int, ...]] = ()
     PARAMS: ClassVar[dict[str, str]] = {}  # parameter -> unit/meaning
+    #: parameters that may be negative (angles); every other parameter must be >= 0
+    SIGNED_PARAMS: ClassVar[frozenset[str]] = frozenset()
+    #: what the element is, for listings of the element types
+    DESCRIPTION: ClassVar[str] = ""
+    #: the energy channel its dissipation is also booked to: "hydraulic" (the
+    #: prosthesis's damping, ``P_hyd``), or None
+    DISSIPATION_CHANNEL: ClassVar[str | None] = None
+    #: drawing: the colour of the line through its nodes (None: not drawn), and
+    #: whether that line is heavy
+    DRAW_COLOUR: ClassVar[tuple[int, int, int] | None] = None
+    DRAW_HEAVY: ClassVar[bool] = False
+    #: whether placing-chain entries place it (otherwise :meth:`propagate` does)
+    CHAIN_PLACED: ClassVar[bool] = False
+    #: the source layout (SPEC §3): the element's type code in ``elem`` (None: the
+    #: letter only), and its named fields -> source columns (``mat``: m J c k L0 c2;
+    #: ``lon``: la lb; ``atta``: alpha_deg)
+    SOURCE_CODE: ClassVar[int | None] = None
+    SOURCE_FIELDS: ClassVar[dict[str, str]] = {}
 
     def constraints(self, C: Coordinates) -> list[sp.Expr]:
+        """The permanent constraints h = 0 the element imposes (absolute coordinates)."""
         return []
 
     def kinetic(self, C: Coordinates) -> sp.Expr:
+        """Kinetic energy T [J]."""
         return sp.Integer(0)
 
     def potential(self, C: Coordinates) -> sp.Expr:
+        """Potential energy V [J] (gravity and elastic)."""
         return sp.Integer(0)
 
     def dissipation(self, C: Coordinates) -> sp.Expr:
+        """Rayleigh dissipation function D [W]: the dissipated power is q̇·∂D/∂q̇."""
         return sp.Integer(0)
 
-    # --- geometry used by the initial placing ---------------------------------------
+    # --- validation ------------------------------------------------------------------
+    def validate(self, where: str) -> None:
+        """Check the element's parameters; raise :class:`ElementError` naming ``where``,
+        the field and what would be valid. Subclasses add their own checks."""
+        for k, unit in self.PARAMS.items():
+            v = getattr(self, k)
+            if not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise ElementError(f"{where}: {k} = {v!r} must be a finite number ({unit})")
+            if k not in self.SIGNED_PARAMS and v < 0:
+                raise ElementError(f"{where}: {k} = {v} must be >= 0 ({unit})")
+
+    # --- geometry --------------------------------------------------------------------
     @property
     def has_axis(self) -> bool:
         """Whether the element has a length (an axis angle to report)."""
@@ -124,7 +205,52 @@ class Element:
 
     @property
     def centre(self) -> str | None:
+        """The node that carries the element's mass, or None."""
         return None
+
+    @property
+    def is_segment(self) -> bool:
+        """Whether the element is a body segment: an axis through a centre node (R and
+        F with three nodes, S, D, O), whose θ [rad] is the segment's angle variable."""
+        return self.has_axis and self.centre is not None
+
+    @property
+    def axis_angle_offset(self) -> float:
+        """Angle [rad] of the element's axis relative to θ of its first node (α for a
+        welded F; 0 otherwise, and for elements without an axis)."""
+        return 0.0
+
+    @property
+    def is_hydraulic(self) -> bool:
+        """Whether the element's dissipation is the prosthesis's hydraulic damping (O).
+        Such an element has the runtime damping parameters ``<name>.c_flex`` and
+        ``<name>.c_ext`` [N·s/m], and its length runs from its first to its last node."""
+        return self.DISSIPATION_CHANNEL == "hydraulic"
+
+    # --- initial placing ---------------------------------------------------------------
+    def place(self, at: Placement, from_node: str, angle: float, to_node: str | None = None) -> None:
+        """Place the element's nodes from the placed ``from_node``, its axis at ``angle``
+        [rad] from Y (a placing-chain entry; ``to_node``: a second placed node)."""
+        raise ElementError(f"element {self.name!r} ({self.TYPE}) is not placed by the placing chain")
+
+    def propagate(self, at: Placement) -> bool:
+        """Place what the element determines from its placed nodes; True if that placed
+        a node position [m] that was not placed before."""
+        return False
+
+    def reach_back(self, at: Placement, node: str, angle: float) -> np.ndarray | None:
+        """The position [m] of the unplaced ``node`` that the element implies from its
+        placed nodes when ``node``'s chain entry has its axis at ``angle`` [rad]; None
+        if the element does not determine it."""
+        return None
+
+    # --- drawing -----------------------------------------------------------------------
+    def strokes(self) -> list[Stroke]:
+        """The lines that draw the element: one through all its nodes in ``DRAW_COLOUR``,
+        or none when ``DRAW_COLOUR`` is None."""
+        if self.DRAW_COLOUR is None:
+            return []
+        return [Stroke(tuple(self.nodes), self.DRAW_COLOUR, self.DRAW_HEAVY)]
 
     def spec(self) -> dict[str, Any]:
         """A canonical, hashable description (for the equation cache key)."""
@@ -135,8 +261,85 @@ class Element:
 
 
 # ------------------------------------------------------------------------------------
+# the registry of element types
+# ------------------------------------------------------------------------------------
+#: (type letter, node count) -> element class; the model loaders read it
+ELEMENT_TYPES: dict[tuple[str, int], type[Element]] = {}
+#: type letter -> what the element types of that letter are
+ELEMENT_DESCRIPTIONS: dict[str, str] = {}
+
+_E = TypeVar("_E", bound=type[Element])
+
+
+def _describe() -> None:
+    """Refill :data:`ELEMENT_DESCRIPTIONS` from the registered classes."""
+    ELEMENT_DESCRIPTIONS.clear()
+    for (typ, _), cls in ELEMENT_TYPES.items():
+        if cls.DESCRIPTION:
+            prev = ELEMENT_DESCRIPTIONS.get(typ)
+            if prev is None:
+                ELEMENT_DESCRIPTIONS[typ] = cls.DESCRIPTION
+            elif cls.DESCRIPTION not in prev:
+                ELEMENT_DESCRIPTIONS[typ] = f"{prev} or {cls.DESCRIPTION}"
+
+
+def register_element(cls: _E) -> _E:
+    """Enter an :class:`Element` subclass in :data:`ELEMENT_TYPES` under ``(TYPE, n)`` for
+    each node count n in its ``N_NODES`` (usable as a class decorator)."""
+    if not (isinstance(cls, type) and issubclass(cls, Element)):
+        raise ElementError(f"register_element: {cls!r} is not a subclass of Element")
+    typ = cls.TYPE
+    if not isinstance(typ, str) or not typ or typ == Element.TYPE:
+        raise ElementError(f"register_element: {cls.__name__} needs a TYPE (a non-empty letter or name)")
+    if not cls.N_NODES or not all(isinstance(n, int) and n > 0 for n in cls.N_NODES):
+        raise ElementError(f"register_element: {cls.__name__}.N_NODES = {cls.N_NODES!r}; give node counts > 0")
+    names = {f.name for f in fields(cls)} if is_dataclass(cls) else set()
+    missing = [k for k in cls.PARAMS if k not in names]
+    if missing:
+        raise ElementError(f"register_element: {cls.__name__}.PARAMS names {missing}, which are not fields; "
+                           "make the class a @dataclass with a field (with a default) for each parameter")
+    for n in cls.N_NODES:
+        other = ELEMENT_TYPES.get((typ, n))
+        if other is not None and other is not cls:
+            raise ElementError(f"register_element: type {typ!r} with {n} node(s) is {other.__name__} already; "
+                               f"give {cls.__name__} another TYPE")
+    code = cls.SOURCE_CODE
+    if code is not None:
+        taken = {c.SOURCE_CODE: c.TYPE for c in ELEMENT_TYPES.values() if c.SOURCE_CODE is not None}
+        if taken.get(code, typ) != typ:
+            raise ElementError(f"register_element: source code {code} is type {taken[code]!r} already; "
+                               f"give {cls.__name__} another SOURCE_CODE or None")
+    for n in cls.N_NODES:
+        ELEMENT_TYPES[(typ, n)] = cls
+    _describe()
+    return cls
+
+
+def unregister_element(cls: type[Element]) -> None:
+    """Remove ``cls`` from :data:`ELEMENT_TYPES` (a test's toy element, afterwards)."""
+    for key in [k for k, c in ELEMENT_TYPES.items() if c is cls]:
+        del ELEMENT_TYPES[key]
+    _describe()
+
+
+def element_types() -> list[str]:
+    """The registered type letters: the source layout's in its code order, then the others."""
+    order = {}
+    for (typ, _), cls in ELEMENT_TYPES.items():
+        code = cls.SOURCE_CODE if cls.SOURCE_CODE is not None else math.inf
+        order[typ] = min(order.get(typ, math.inf), code)
+    return sorted(order, key=lambda t: order[t])  # stable: registration order among the uncoded
+
+
+def source_type_codes() -> dict[int, str]:
+    """The source layout's type codes (``elem`` column 1) -> type letter."""
+    return dict(sorted({c.SOURCE_CODE: c.TYPE for c in ELEMENT_TYPES.values() if c.SOURCE_CODE is not None}.items()))
+
+
+# ------------------------------------------------------------------------------------
 # R: free rigid body
 # ------------------------------------------------------------------------------------
+@register_element
 @dataclass
 class FreeRigidBody(Element):
     """R, free rigid body, nodes (a, c, b): six constraints (4.1), 3 DOF left.
@@ -151,6 +354,12 @@ class FreeRigidBody(Element):
     TYPE: ClassVar[str] = "R"
     N_NODES: ClassVar[tuple[int, ...]] = (3,)
     PARAMS: ClassVar[dict[str, str]] = {"m": "kg", "J": "kg m^2", "la": "m", "lb": "m"}
+    DESCRIPTION: ClassVar[str] = "free rigid body (nodes a, c, b)"
+    DRAW_COLOUR: ClassVar[tuple[int, int, int] | None] = ELEMENT_COLOURS["R"]
+    DRAW_HEAVY: ClassVar[bool] = True
+    CHAIN_PLACED: ClassVar[bool] = True
+    SOURCE_CODE: ClassVar[int | None] = 1
+    SOURCE_FIELDS: ClassVar[dict[str, str]] = {"m": "m", "J": "J", "la": "la", "lb": "lb"}
 
     @property
     def node_a(self) -> str:
@@ -170,16 +379,19 @@ class FreeRigidBody(Element):
 
     @property
     def has_axis(self) -> bool:
+        """A body of three nodes has an axis."""
         return True
 
-    def axis_offset(self) -> float:
-        """Angle [rad] of the axis relative to θ_c (α for a welded F, else 0)."""
-        return 0.0
+    def validate(self, where: str) -> None:
+        """Parameters >= 0, and a length la + lb > 0 [m]."""
+        super().validate(where)
+        if self.la + self.lb <= 0:
+            raise ElementError(f"{where}: la + lb = {self.la + self.lb} m; a body with three nodes needs a length > 0")
 
     def constraints(self, C: Coordinates) -> list[sp.Expr]:
         # (4.1): r_a = r_c + l_a e(θ_c), r_b = r_c − l_b e(θ_c), θ_a = θ_c = θ_b
         # (4.4) for the welded F: θ_c + α in the four position equations.
-        tc = C.th(self.node_c) + self.axis_offset()
+        tc = C.th(self.node_c) + self.axis_angle_offset
         xa, ya = C.r(self.node_a)
         xc, yc = C.r(self.node_c)
         xb, yb = C.r(self.node_b)
@@ -198,7 +410,30 @@ class FreeRigidBody(Element):
     def potential(self, C: Coordinates) -> sp.Expr:
         return _gravity_potential(C, self.m, self.node_c)
 
+    def place(self, at: Placement, from_node: str, angle: float, to_node: str | None = None) -> None:
+        """Place a, c and b on the axis at ``angle`` [rad] (+ the axis offset) through
+        the placed ``from_node``; all three nodes take the angle."""
+        a, c, b = self.nodes
+        u = e_num(angle + self.axis_angle_offset)
+        r0 = at.xy[from_node]
+        if from_node == a:
+            rc = r0 - self.la * u
+        elif from_node == c:
+            rc = r0
+        else:
+            rc = r0 + self.lb * u
+        rb = self._place_b(at, from_node, r0, rc, u)
+        for n, r in ((a, rc + self.la * u), (c, rc), (b, rb)):
+            if n != from_node:
+                at.xy[n] = r
+            at.th[n] = angle
 
+    def _place_b(self, at: Placement, from_node: str, r0: np.ndarray, rc: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """Position [m] of b given the centre ``rc`` and the axis direction ``u``."""
+        return rc - self.lb * u
+
+
+@register_element
 @dataclass
 class PointMass(Element):
     """R with one node: a point mass ``m`` [kg] (and optional ``J`` [kg·m²]) at c.
@@ -212,10 +447,26 @@ class PointMass(Element):
     TYPE: ClassVar[str] = "R"
     N_NODES: ClassVar[tuple[int, ...]] = (1,)
     PARAMS: ClassVar[dict[str, str]] = {"m": "kg", "J": "kg m^2"}
+    DESCRIPTION: ClassVar[str] = "point mass (one node)"
+    SOURCE_CODE: ClassVar[int | None] = 1
+    SOURCE_FIELDS: ClassVar[dict[str, str]] = {"m": "m", "J": "J"}
 
     @property
     def centre(self) -> str:
         return self.nodes[0]
+
+    def validate(self, where: str) -> None:
+        """Parameters >= 0, and a mass or an inertia."""
+        super().validate(where)
+        if self.m <= 0 and self.J <= 0:
+            raise ElementError(f"{where}: a point mass needs m > 0 (kg)")
+
+    def propagate(self, at: Placement) -> bool:
+        """A placed point mass without an angle gets θ = 0 (an angle only: returns False)."""
+        n = self.nodes[0]
+        if n in at.xy and n not in at.th:
+            at.th[n] = 0.0
+        return False
 
     def kinetic(self, C: Coordinates) -> sp.Expr:
         m = C.param(f"{self.name}.m", self.m) if self.m > 0 else 0.0
@@ -229,6 +480,7 @@ class PointMass(Element):
 # ------------------------------------------------------------------------------------
 # F: fixed (welded) rigid body
 # ------------------------------------------------------------------------------------
+@register_element
 @dataclass
 class FixedLink(Element):
     """F with two nodes (p, t): massless link welded to the body that carries p.
@@ -242,10 +494,27 @@ class FixedLink(Element):
     TYPE: ClassVar[str] = "F"
     N_NODES: ClassVar[tuple[int, ...]] = (2,)
     PARAMS: ClassVar[dict[str, str]] = {"l": "m", "alpha": "rad"}
+    SIGNED_PARAMS: ClassVar[frozenset[str]] = frozenset({"alpha"})
+    DESCRIPTION: ClassVar[str] = "fixed rigid body: two nodes (p, t)"
+    DRAW_COLOUR: ClassVar[tuple[int, int, int] | None] = ELEMENT_COLOURS["F"]
+    SOURCE_CODE: ClassVar[int | None] = 2
+    SOURCE_FIELDS: ClassVar[dict[str, str]] = {"l": "la", "alpha_deg": "alpha_deg"}
 
     @property
     def has_axis(self) -> bool:
+        """The link p → t is an axis."""
         return True
+
+    @property
+    def axis_angle_offset(self) -> float:
+        """α [rad]: the link points along e(θ_p + α)."""
+        return self.alpha
+
+    def validate(self, where: str) -> None:
+        """Parameters >= 0 (α signed), and a length l > 0 [m]."""
+        super().validate(where)
+        if self.l <= 0:
+            raise ElementError(f"{where}: l = {self.l} m; a two-node F link needs a length > 0")
 
     def constraints(self, C: Coordinates) -> list[sp.Expr]:
         p, t = self.nodes
@@ -253,7 +522,24 @@ class FixedLink(Element):
         rp, rt = C.r(p), C.r(t)
         return [rt[0] - rp[0] - self.l * u[0], rt[1] - rp[1] - self.l * u[1], C.th(t) - C.th(p)]
 
+    def propagate(self, at: Placement) -> bool:
+        """Place t at r_p + l e(θ_p + α) once p has a position and an angle."""
+        p, t = self.nodes
+        if p in at.xy and p in at.th and t not in at.xy:
+            at.xy[t] = at.xy[p] + self.l * e_num(at.th[p] + self.alpha)
+            at.th[t] = at.th[p]
+            return True
+        return False
 
+    def reach_back(self, at: Placement, node: str, angle: float) -> np.ndarray | None:
+        """r_p = r_t − l e(angle + α) for the unplaced p of a link whose tip t is placed."""
+        p, t = self.nodes
+        if node == p and t in at.xy:
+            return at.xy[t] - self.l * e_num(angle + self.alpha)
+        return None
+
+
+@register_element
 @dataclass
 class WeldedRigidBody(FreeRigidBody):
     """F with three nodes (a, c, b): a rigid body welded at angle ``alpha`` [rad]
@@ -263,9 +549,27 @@ class WeldedRigidBody(FreeRigidBody):
     TYPE: ClassVar[str] = "F"
     N_NODES: ClassVar[tuple[int, ...]] = (3,)
     PARAMS: ClassVar[dict[str, str]] = {"m": "kg", "J": "kg m^2", "la": "m", "lb": "m", "alpha": "rad"}
+    SIGNED_PARAMS: ClassVar[frozenset[str]] = frozenset({"alpha"})
+    DESCRIPTION: ClassVar[str] = "three nodes (a, c, b) welded at alpha"
+    DRAW_COLOUR: ClassVar[tuple[int, int, int] | None] = ELEMENT_COLOURS["F"]
+    DRAW_HEAVY: ClassVar[bool] = False
+    CHAIN_PLACED: ClassVar[bool] = True
+    SOURCE_CODE: ClassVar[int | None] = 2
+    SOURCE_FIELDS: ClassVar[dict[str, str]] = {"m": "m", "J": "J", "la": "la", "lb": "lb", "alpha_deg": "alpha_deg"}
 
-    def axis_offset(self) -> float:
+    @property
+    def axis_angle_offset(self) -> float:
+        """α [rad]: the axis lies along e(θ_c + α)."""
         return self.alpha
+
+    def propagate(self, at: Placement) -> bool:
+        """Place the whole body from its first node with a position and an angle, once
+        it shares a placed node with the element it is welded to."""
+        known = [n for n in self.nodes if n in at.xy and n in at.th]
+        if known and any(n not in at.xy for n in self.nodes):
+            self.place(at, known[0], at.th[known[0]])
+            return True
+        return False
 
 
 # ------------------------------------------------------------------------------------
@@ -280,6 +584,31 @@ class _VariableLength(FreeRigidBody):
     ``(x_b − x_c) cos θ_c + (y_b − y_c) sin θ_c = 0`` (SPEC §2): five constraints.
     ``lb`` is unused (the length varies).
     """
+
+    DRAW_HEAVY: ClassVar[bool] = False
+
+    def validate(self, where: str) -> None:
+        """Parameters >= 0; the length varies, so R's length check does not apply."""
+        Element.validate(self, where)
+
+    @property
+    def _nominal_length(self) -> float:
+        """Length [m] at which the initial placing puts b when nothing else fixes it."""
+        return 0.0
+
+    def place(self, at: Placement, from_node: str, angle: float, to_node: str | None = None) -> None:
+        """As R; from a with the second end ``to_node`` placed, the axis points from it to a."""
+        a = self.nodes[0]
+        if to_node is not None and to_node in at.xy and from_node == a:
+            d = at.xy[a] - at.xy[to_node]
+            angle = math.atan2(-d[0], d[1])
+        super().place(at, from_node, angle, to_node)
+
+    def _place_b(self, at: Placement, from_node: str, r0: np.ndarray, rc: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """b keeps its position if placed; otherwise it sits at the nominal length."""
+        b = self.nodes[2]
+        lb = self.lb if self.lb > 0 else max(self._nominal_length - self.la, 0.0)
+        return at.xy.get(b, rc - lb * u) if from_node != b else r0
 
     def constraints(self, C: Coordinates) -> list[sp.Expr]:
         tc = C.th(self.node_c)
@@ -306,6 +635,7 @@ class _VariableLength(FreeRigidBody):
         return (d[0] * dv[0] + d[1] * dv[1]) / self.length(C)
 
 
+@register_element
 @dataclass
 class Spring(_VariableLength):
     """S, spring (the EBS stance-flexion spring): mass as R, ``k`` [N/m], ``L0`` [m].
@@ -317,11 +647,26 @@ class Spring(_VariableLength):
     L0: float = 0.0
     TYPE: ClassVar[str] = "S"
     PARAMS: ClassVar[dict[str, str]] = {"m": "kg", "J": "kg m^2", "la": "m", "k": "N/m", "L0": "m"}
+    DESCRIPTION: ClassVar[str] = "spring with mass (nodes a, c, b)"
+    DRAW_COLOUR: ClassVar[tuple[int, int, int] | None] = ELEMENT_COLOURS["S"]
+    SOURCE_CODE: ClassVar[int | None] = 3
+    SOURCE_FIELDS: ClassVar[dict[str, str]] = {"m": "m", "J": "J", "la": "la", "k": "k", "L0": "L0"}
+
+    @property
+    def _nominal_length(self) -> float:
+        return self.L0
+
+    def validate(self, where: str) -> None:
+        """Parameters >= 0, and a stiffness k > 0 [N/m] and a rest length L0 > 0 [m]."""
+        super().validate(where)
+        if not (self.k > 0 and self.L0 > 0):
+            raise ElementError(f"{where}: a spring needs k > 0 (N/m) and L0 > 0 (m); got k={self.k}, L0={self.L0}")
 
     def potential(self, C: Coordinates) -> sp.Expr:
         return _gravity_potential(C, self.m, self.node_c) + sp.Rational(1, 2) * self.k * (self.length(C) - self.L0) ** 2
 
 
+@register_element
 @dataclass
 class Damper(_VariableLength):
     """D, damper: mass as R, ``c`` [N·s/m]. D = ½ c L̇² (the source's (4.6), taken
@@ -330,11 +675,16 @@ class Damper(_VariableLength):
     c: float = 0.0
     TYPE: ClassVar[str] = "D"
     PARAMS: ClassVar[dict[str, str]] = {"m": "kg", "J": "kg m^2", "la": "m", "c": "N s/m"}
+    DESCRIPTION: ClassVar[str] = "damper with mass (nodes a, c, b)"
+    DRAW_COLOUR: ClassVar[tuple[int, int, int] | None] = ELEMENT_COLOURS["D"]
+    SOURCE_CODE: ClassVar[int | None] = 4
+    SOURCE_FIELDS: ClassVar[dict[str, str]] = {"m": "m", "J": "J", "la": "la", "c": "c"}
 
     def dissipation(self, C: Coordinates) -> sp.Expr:
         return sp.Rational(1, 2) * self.c * self.length_rate(C) ** 2
 
 
+@register_element
 @dataclass
 class OttoBock(_VariableLength):
     """O, the Otto Bock hydraulic element: mass as R, constraints as S.
@@ -353,6 +703,17 @@ class OttoBock(_VariableLength):
     PARAMS: ClassVar[dict[str, str]] = {
         "m": "kg", "J": "kg m^2", "la": "m", "c_flex": "N s/m", "c_ext": "N s/m", "k": "N/m", "L0": "m",
     }
+    DESCRIPTION: ClassVar[str] = "Otto Bock hydraulic element (nodes a, c, b)"
+    DISSIPATION_CHANNEL: ClassVar[str | None] = "hydraulic"
+    DRAW_COLOUR: ClassVar[tuple[int, int, int] | None] = ELEMENT_COLOURS["O"]
+    SOURCE_CODE: ClassVar[int | None] = 6
+    SOURCE_FIELDS: ClassVar[dict[str, str]] = {
+        "m": "m", "J": "J", "la": "la", "c_flex": "c", "c_ext": "c2", "k": "k", "L0": "L0",
+    }
+
+    @property
+    def _nominal_length(self) -> float:
+        return self.L0
 
     def potential(self, C: Coordinates) -> sp.Expr:
         V = _gravity_potential(C, self.m, self.node_c)
@@ -372,6 +733,7 @@ class OttoBock(_VariableLength):
 # ------------------------------------------------------------------------------------
 # H: hinge
 # ------------------------------------------------------------------------------------
+@register_element
 @dataclass
 class Hinge(Element):
     """H, hinge between coincident nodes 1 and 2: ``x_1 = x_2``, ``y_1 = y_2``.
@@ -383,6 +745,9 @@ class Hinge(Element):
     TYPE: ClassVar[str] = "H"
     N_NODES: ClassVar[tuple[int, ...]] = (2,)
     PARAMS: ClassVar[dict[str, str]] = {"friction": "N m s/rad"}
+    DESCRIPTION: ClassVar[str] = "hinge between two coincident nodes"
+    SOURCE_CODE: ClassVar[int | None] = 5
+    SOURCE_FIELDS: ClassVar[dict[str, str]] = {"friction": "c"}
 
     def constraints(self, C: Coordinates) -> list[sp.Expr]:
         n1, n2 = self.nodes
@@ -393,26 +758,17 @@ class Hinge(Element):
         n1, n2 = self.nodes
         return sp.Rational(1, 2) * self.friction * (C.thd(n1) - C.thd(n2)) ** 2
 
+    def propagate(self, at: Placement) -> bool:
+        """A node takes the position of the other once that one is placed."""
+        n1, n2 = self.nodes
+        placed = False
+        for s, t in ((n1, n2), (n2, n1)):
+            if s in at.xy and t not in at.xy:
+                at.xy[t] = at.xy[s].copy()
+                placed = True
+        return placed
 
-ELEMENT_TYPES: dict[tuple[str, int], type[Element]] = {
-    ("R", 3): FreeRigidBody,
-    ("R", 1): PointMass,
-    ("F", 2): FixedLink,
-    ("F", 3): WeldedRigidBody,
-    ("S", 3): Spring,
-    ("D", 3): Damper,
-    ("O", 3): OttoBock,
-    ("H", 2): Hinge,
-}
 
-ELEMENT_DESCRIPTIONS = {
-    "R": "free rigid body (nodes a, c, b) or point mass (one node)",
-    "F": "fixed rigid body: two nodes (p, t) or three nodes (a, c, b) welded at alpha",
-    "S": "spring with mass (nodes a, c, b)",
-    "D": "damper with mass (nodes a, c, b)",
-    "H": "hinge between two coincident nodes",
-    "O": "Otto Bock hydraulic element (nodes a, c, b)",
-}
 
 
 @dataclass

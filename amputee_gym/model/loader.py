@@ -21,6 +21,8 @@ from .elements import (
     LinearConstraint,
     Pin,
     UnilateralConstraint,
+    element_types,
+    source_type_codes,
 )
 from .model import Model, ModelError, PlaceStep, Placing
 
@@ -111,7 +113,7 @@ def _element(src: str, i: int, d: Any) -> Element:
     if not isinstance(nodes, list) or not all(isinstance(n, str) for n in nodes):
         raise ModelError(f"{src}: {where}: 'nodes' must be a list of node names")
     if not isinstance(typ, str) or typ not in {t for t, _ in ELEMENT_TYPES}:
-        raise ModelError(f"{src}: {where}: unknown element type {typ!r}; valid: R, F, S, D, H, O")
+        raise ModelError(f"{src}: {where}: unknown element type {typ!r}; valid: {', '.join(element_types())}")
     cls = ELEMENT_TYPES.get((typ, len(nodes)))
     if cls is None:
         valid = sorted({f"{t} with {n} node(s)" for t, n in ELEMENT_TYPES})
@@ -275,8 +277,14 @@ def model_from_dict(data: dict, source: str = "<memory>") -> Model:
 # ------------------------------------------------------------------------------------
 # the source program's numbered layout (SPEC §3)
 # ------------------------------------------------------------------------------------
-SOURCE_TYPE_CODES = {1: "R", 2: "F", 3: "S", 4: "D", 5: "H", 6: "O"}
 _DOF = {1: "x", 2: "y", 3: "theta"}
+
+
+def _code_range(codes: list[int]) -> str:
+    """``1-6`` for consecutive codes, else the codes listed."""
+    if codes and codes == list(range(codes[0], codes[-1] + 1)) and len(codes) > 2:
+        return f"{codes[0]}-{codes[-1]}"
+    return " ".join(str(c) for c in codes)
 
 
 def model_from_source_layout(data: dict, source: str = "<memory>") -> Model:
@@ -285,11 +293,15 @@ def model_from_source_layout(data: dict, source: str = "<memory>") -> Model:
     Layout, as this project reads the source's §4.4 (its Fig. 4.12 is lost):
 
     - ``elem``: rows ``[type, mat, lon, cg, n1, n2, atta]``; ``type`` is a letter
-      (R F S D H O) or code 1–6 in that order; ``mat``, ``lon``, ``atta`` are row
-      numbers (0 = none). R: cg, n1, n2 = c, a, b (n1 = n2 = 0 for a point mass).
-      F with two nodes: cg = 0, n1 = p, n2 = t. H: n1, n2 the two nodes.
+      (R F S D H O) or code 1–6 in that order (each element class's ``SOURCE_CODE``);
+      ``mat``, ``lon``, ``atta`` are row numbers (0 = none). The element's nodes are
+      n1, cg, n2 in that order with the zeros left out, and its class is the one
+      registered for its type and that node count. R: cg, n1, n2 = c, a, b
+      (n1 = n2 = 0 for a point mass). F with two nodes: cg = 0, n1 = p, n2 = t.
+      H: n1, n2 the two nodes (cg = 0).
     - ``mat``: rows ``[m, J, c, k, L0, c2]`` (kg, kg·m², N·s/m, N/m, m, N·s/m); for O,
-      c is c_flex and c2 is c_ext; for H, c is the friction.
+      c is c_flex and c2 is c_ext; for H, c is the friction. Each class's
+      ``SOURCE_FIELDS`` says which columns of ``mat``, ``lon`` and ``atta`` it reads.
     - ``lon``: rows ``[la, lb]`` (m); for F with two nodes, ``[l]``.
     - ``atta``: rows ``[alpha_deg]``.
     - ``fix``: rows ``[node, dof, value]`` with dof 1 = x, 2 = y, 3 = θ (value in m or deg).
@@ -329,34 +341,26 @@ def model_from_source_layout(data: dict, source: str = "<memory>") -> Model:
             raise ModelError(f"{src}: elem refers to lon row {i}; lon has {len(m)} rows")
         return (list(m[i - 1]) + [0.0, 0.0])[:2]
 
+    codes = source_type_codes()
+    letters = element_types()
     elements: list[dict] = []
     for r, row in enumerate(rows("elem"), start=1):
         if len(row) != 7:
             raise ModelError(f"{src}: elem row {r}: has {len(row)} columns; the layout has 7 [type, mat, lon, cg, n1, n2, atta]")
-        typ = SOURCE_TYPE_CODES.get(row[0], row[0]) if not isinstance(row[0], str) else row[0]
-        if typ not in SOURCE_TYPE_CODES.values():
-            raise ModelError(f"{src}: elem row {r}: type {row[0]!r}; valid: letters R F S D H O or codes 1-6")
+        typ = codes.get(row[0], row[0]) if not isinstance(row[0], str) else row[0]
+        if typ not in letters:
+            raise ModelError(f"{src}: elem row {r}: type {row[0]!r}; valid: letters {' '.join(letters)} "
+                             f"or codes {_code_range(sorted(codes))}")
         m, J, c, k, L0, c2 = mat_row(int(row[1]))
         la, lb = lon_row(int(row[2]))
         cg, n1, n2 = int(row[3]), int(row[4]), int(row[5])
         alpha = float(rows("atta")[int(row[6]) - 1][0]) if int(row[6]) else 0.0
-        d: dict[str, Any] = {"name": f"e{r}", "type": typ}
-        if typ == "R" and n1 == 0 and n2 == 0:
-            d.update(nodes=[node(cg)], m=m, J=J)
-        elif typ == "R":
-            d.update(nodes=[node(n1), node(cg), node(n2)], m=m, J=J, la=la, lb=lb)
-        elif typ == "F" and cg == 0:
-            d.update(nodes=[node(n1), node(n2)], l=la, alpha_deg=alpha)
-        elif typ == "F":
-            d.update(nodes=[node(n1), node(cg), node(n2)], m=m, J=J, la=la, lb=lb, alpha_deg=alpha)
-        elif typ == "H":
-            d.update(nodes=[node(n1), node(n2)], friction=c)
-        elif typ == "S":
-            d.update(nodes=[node(n1), node(cg), node(n2)], m=m, J=J, la=la, k=k, L0=L0)
-        elif typ == "D":
-            d.update(nodes=[node(n1), node(cg), node(n2)], m=m, J=J, la=la, c=c)
-        else:  # O
-            d.update(nodes=[node(n1), node(cg), node(n2)], m=m, J=J, la=la, c_flex=c, c_ext=c2, k=k, L0=L0)
+        columns = {"m": m, "J": J, "c": c, "k": k, "L0": L0, "c2": c2, "la": la, "lb": lb, "alpha_deg": alpha}
+        nodes_r = [node(n) for n in (n1, cg, n2) if n]
+        d: dict[str, Any] = {"name": f"e{r}", "type": typ, "nodes": nodes_r}
+        cls = ELEMENT_TYPES.get((typ, len(nodes_r)))
+        if cls is not None:  # otherwise model_from_dict names the type and the node counts that exist
+            d.update({name: columns[col] for name, col in cls.SOURCE_FIELDS.items()})
         elements.append(d)
 
     nb = data.get("nb_node")

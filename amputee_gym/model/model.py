@@ -17,6 +17,7 @@ from .elements import (
     COORDS,
     Actuator,
     Element,
+    ElementError,
     Fix,
     LinearConstraint,
     Pin,
@@ -107,6 +108,8 @@ class Model:
 
     # ------------------------------------------------------------------------------
     def validate(self) -> None:
+        """Check the whole model; raise :class:`ModelError` naming the file, the thing at
+        fault and what would be valid."""
         src = self.source
         if len(set(self.nodes)) != len(self.nodes):
             dup = sorted({n for n in self.nodes if self.nodes.count(n) > 1})
@@ -133,28 +136,14 @@ class Model:
                 raise ModelError(f"{src}: {where}: nodes {list(el.nodes)} repeat a node; each must be distinct")
             for n in el.nodes:
                 check_node(where, n)
-            for k, unit in el.PARAMS.items():
-                v = getattr(el, k)
-                if not isinstance(v, (int, float)) or not math.isfinite(v):
-                    raise ModelError(f"{src}: {where}: {k} = {v!r} must be a finite number ({unit})")
-                if k in ("m", "J", "la", "lb", "l", "k", "c", "c_flex", "c_ext", "friction", "L0") and v < 0:
-                    raise ModelError(f"{src}: {where}: {k} = {v} must be >= 0 ({unit})")
-            if el.TYPE in ("S", "D", "O") and getattr(el, "la", 0.0) <= 0 and getattr(el, "m", 0.0) > 0:
-                pass  # c may coincide with a; allowed
+            try:
+                el.validate(where)  # the element's own parameter checks
+            except ElementError as exc:
+                raise ModelError(f"{src}: {exc}") from None
         used = {n for el in self.elements for n in el.nodes}
         unused = [n for n in self.nodes if n not in used]
         if unused:
             raise ModelError(f"{src}: nodes {unused} are used by no element; remove them or attach them to an element")
-        for el in self.elements:
-            where = f"element {el.name!r} ({el.TYPE})"
-            if el.TYPE in ("R", "F") and len(el.nodes) == 3 and el.la + el.lb <= 0:
-                raise ModelError(f"{src}: {where}: la + lb = {el.la + el.lb} m; a body with three nodes needs a length > 0")
-            if el.TYPE == "S" and not (el.k > 0 and el.L0 > 0):
-                raise ModelError(f"{src}: {where}: a spring needs k > 0 (N/m) and L0 > 0 (m); got k={el.k}, L0={el.L0}")
-            if el.TYPE == "F" and len(el.nodes) == 2 and el.l <= 0:
-                raise ModelError(f"{src}: {where}: l = {el.l} m; a two-node F link needs a length > 0")
-            if el.TYPE == "R" and len(el.nodes) == 1 and el.m <= 0 and el.J <= 0:
-                raise ModelError(f"{src}: {where}: a point mass needs m > 0 (kg)")
         for i, fx in enumerate(self.fixes):
             check_node(f"fix[{i}]", fx.node)
             check_coord(f"fix[{i}]", fx.coord)

@@ -21,7 +21,6 @@ from typing import Any, Callable
 
 import numpy as np
 
-from ..model.elements import FreeRigidBody, FixedLink
 from ..solver.hht import SolverError, active_rows
 from ..solver.simulator import Simulator
 from ..solver.start import correct_positions, project_velocities
@@ -110,7 +109,7 @@ def fall_indices(model, cs) -> FallIndices:
     """The :class:`FallIndices` of ``model`` compiled as ``cs``."""
     legs = model.meta.get("legs") or {}
     knees = {leg: (cs.index(model.element(el[0]).nodes[1], "theta"), cs.index(model.element(el[1]).nodes[1], "theta"))
-             for leg, el in legs.items() if len(el) >= 2 and hasattr(model.element(el[1]), "la")}
+             for leg, el in legs.items() if len(el) >= 2 and model.element(el[1]).is_segment}
     feet = {f.node for f in model.feet}
     non_foot_y = np.array([3 * k + 1 for k, n in enumerate(model.nodes) if n not in feet], dtype=int)
     hip = next((el.nodes[0] for el in model.elements if el.name == "hat"), model.elements[0].nodes[0])
@@ -234,7 +233,7 @@ def gait_summary(sim: Simulator, res: WalkResult, slope: float) -> dict[str, Any
 # ------------------------------------------------------------------------------------
 def axis_elements(sim: Simulator) -> list[str]:
     """Elements that have a length (R with three nodes, F, S, D, O)."""
-    return [el.name for el in sim.model.elements if isinstance(el, (FreeRigidBody, FixedLink))]
+    return [el.name for el in sim.model.elements if el.has_axis]
 
 
 def section_state(sim: Simulator, s: State) -> dict[str, dict[str, float]]:
@@ -247,7 +246,7 @@ def section_state(sim: Simulator, s: State) -> dict[str, dict[str, float]]:
     for name in axis_elements(sim):
         el = sim.model.element(name)
         k = cs.index(el.nodes[0], "theta")
-        off = el.axis_offset() if isinstance(el, FreeRigidBody) else el.alpha
+        off = el.axis_angle_offset
         out[name] = {"angle_rad": float(q[k] + off), "rate_rad_s": float(qd[k])}
     return out
 
