@@ -7,7 +7,7 @@ import os
 
 import numpy as np
 
-from ..recording.rerun_log import COLOURS, segments
+from ..recording.rerun_log import COLOURS, drawn_strokes
 
 WIDTH, HEIGHT = 480, 320
 SCALE = 180.0  # pixels per metre
@@ -31,9 +31,8 @@ def draw_walker(model, cs, state, slope: float, width: int = WIDTH, height: int 
     d = ImageDraw.Draw(img)
     g0, g1 = np.array([centre[0] / c - 3.0, 0.0]), np.array([centre[0] / c + 3.0, 0.0])
     d.line([px(g0), px(g1)], fill=COLOURS["ground"], width=3)
-    strips, cols, _ = segments(model, cs, q)
-    for st, col in zip(strips, cols):
-        d.line([px(p) for p in st], fill=col, width=4 if col == COLOURS["R"] else 3)
+    for pts, stroke, _ in drawn_strokes(model, cs, q):
+        d.line([px(p) for p in pts], fill=stroke.colour, width=4 if stroke.heavy else 3)
     masses = cs.masses.reshape(-1, 3)[:, 0]
     for k, m in enumerate(masses):
         if m > 0.5:

@@ -62,9 +62,9 @@ def phase_portraits(model: Any, cs: Any, traj: dict[str, np.ndarray], path: Path
     for leg, elems in legs.items():
         for e in elems:
             el = model.element(e)
-            if not hasattr(el, "la"):
+            if not el.is_segment:
                 continue
-            k = cs.index(el.nodes[1], "theta")
+            k = cs.index(el.centre, "theta")
             ax.plot(traj["q"][:, k], traj["qd"][:, k], lw=0.8, label=f"{leg}: {e}")
     ax.set_xlabel("angle from the slope normal [rad]")
     ax.set_ylabel("rate [rad/s]")

@@ -12,47 +12,31 @@ from typing import Any
 
 import numpy as np
 
-from ..model.elements import (
-    Damper,
-    FixedLink,
-    FreeRigidBody,
-    Hinge,
-    OttoBock,
-    PointMass,
-    Spring,
-    WeldedRigidBody,
-)
+from ..model.elements import ELEMENT_COLOURS, Stroke
 
-# Source Fig. 4.11: R black, F red, O green; S and D distinct (blue, grey).
+# the element kinds' colours (source Fig. 4.11: R black, F red, O green; S and D
+# distinct, blue and grey), and those of the other things drawn
 COLOURS = {
-    "R": (20, 20, 20), "F": (200, 30, 30), "O": (30, 160, 60), "S": (40, 90, 220), "D": (120, 120, 120),
+    **ELEMENT_COLOURS,
     "mass": (90, 60, 160), "ground": (140, 110, 70), "com": (230, 140, 0), "grf": (220, 0, 180),
 }
 
 
-def element_colour(el: Any) -> tuple[int, int, int]:
-    if isinstance(el, OttoBock):
-        return COLOURS["O"]
-    if isinstance(el, Spring):
-        return COLOURS["S"]
-    if isinstance(el, Damper):
-        return COLOURS["D"]
-    if isinstance(el, (WeldedRigidBody, FixedLink)):
-        return COLOURS["F"]
-    return COLOURS["R"]
+def drawn_strokes(model: Any, cs: Any, q: np.ndarray) -> list[tuple[np.ndarray, Stroke, str]]:
+    """(points [m] of the line, the stroke, the element's name) of every line the
+    elements draw (:meth:`Element.strokes`), at positions ``q``."""
+    out = []
+    for el in model.elements:
+        for st in el.strokes():
+            pts = [q[cs.index(n, "x"): cs.index(n, "x") + 2] for n in st.nodes]
+            out.append((np.array(pts), st, el.name))
+    return out
 
 
 def segments(model: Any, cs: Any, q: np.ndarray) -> tuple[list[np.ndarray], list[tuple[int, int, int]], list[str]]:
     """Line strips [m] of every element with a length, their colours and names."""
-    strips, cols, names = [], [], []
-    for el in model.elements:
-        if isinstance(el, (Hinge, PointMass)):
-            continue
-        pts = [q[cs.index(n, "x"): cs.index(n, "x") + 2] for n in el.nodes]
-        strips.append(np.array(pts))
-        cols.append(element_colour(el))
-        names.append(el.name)
-    return strips, cols, names
+    drawn = drawn_strokes(model, cs, q)
+    return [p for p, _, _ in drawn], [st.colour for _, st, _ in drawn], [nm for _, _, nm in drawn]
 
 
 def _to_world(xy: np.ndarray, slope: float) -> np.ndarray:
@@ -169,13 +153,13 @@ class RerunLogger:
                           ("balance_error", en["E"] - e.E0 + e.losses - e.actuator_work)):
             self._scalar(f"plots/energy/{name}", val)
         for el in self.model.elements:
-            if isinstance(el, FreeRigidBody):
-                k = cs.index(el.nodes[1], "theta")
+            if el.is_segment:
+                k = cs.index(el.centre, "theta")
                 self._scalar(f"plots/joints/{el.name}/angle", q[k])
                 self._scalar(f"plots/joints/{el.name}/rate", qd[k])
-            if isinstance(el, OttoBock):
+            if el.is_hydraulic:
                 d = q[cs.index(el.nodes[0], "x"): cs.index(el.nodes[0], "x") + 2] - q[
-                    cs.index(el.nodes[2], "x"): cs.index(el.nodes[2], "x") + 2]
+                    cs.index(el.nodes[-1], "x"): cs.index(el.nodes[-1], "x") + 2]
                 self._scalar(f"plots/prosthesis/{el.name}/length", np.hypot(*d))
                 for c in ("c_flex", "c_ext"):
                     self._scalar(f"plots/prosthesis/{el.name}/{c}", s.p[cs.param(f"{el.name}.{c}")])
