@@ -70,7 +70,7 @@ class SymbolicSystem:
     V: sp.Expr
     P_diss: sp.Expr
     P_act: sp.Expr
-    P_hyd: sp.Expr  # power taken by the O elements' damping
+    P_hyd: sp.Expr  # power taken by the hydraulic elements' damping (O)
     H: sp.Matrix  # unilateral constraint functions
     Hd: sp.Matrix
     masses: list[float] = field(default_factory=list)  # diagonal absolute masses
@@ -103,14 +103,14 @@ def derive(model: Model, formulation: str = "reduced", progress: Callable[[str],
     T = sp.Integer(0)
     V = sp.Integer(0)
     D = sp.Integer(0)
-    D_hyd = sp.Integer(0)  # the O elements' share of D (the prosthesis's hydraulic damping)
+    D_hyd = sp.Integer(0)  # the hydraulic elements' share of D (the prosthesis's damping, O)
     perm: list[tuple[str, str, sp.Expr]] = []
     el: Element
     for el in model.elements:
         T += el.kinetic(C)
         V += el.potential(C)
         D += el.dissipation(C)
-        if el.TYPE == "O":
+        if el.is_hydraulic:
             D_hyd += el.dissipation(C)
         for i, h in enumerate(el.constraints(C)):
             perm.append((f"{el.name}[{i}]", el.name, h))
