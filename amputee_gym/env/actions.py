@@ -22,10 +22,9 @@ if TYPE_CHECKING:
 
 
 def hydraulic_elements(model: "Model") -> list:
-    """The model's elements whose dissipation is the prosthesis's hydraulic channel."""
-    from ..model.elements import OttoBock
-
-    return [el for el in model.elements if isinstance(el, OttoBock)]
+    """The model's elements whose dissipation is the prosthesis's hydraulic channel
+    (each has the runtime parameters ``<name>.c_flex`` and ``<name>.c_ext`` [N·s/m])."""
+    return [el for el in model.elements if el.is_hydraulic]
 
 
 class ActionMode:

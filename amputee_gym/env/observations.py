@@ -44,7 +44,7 @@ class ObservationLayout:
 
     def __init__(self, model, cs, legs: dict[str, list[str]], hip_x: int, hydraulic):
         entries: list[ObservationEntry] = []
-        self.segments = [e for elems in legs.values() for e in elems if model.element(e).has_axis]
+        self.segments = [e for elems in legs.values() for e in elems if model.element(e).is_segment]
         self._seg_theta = np.array([cs.index(model.element(e).nodes[1], "theta") for e in self.segments],
                                    dtype=np.intp)
         entries += [ObservationEntry(f"angle.{e}", "rad", f"angle of {e} from the slope normal")
