@@ -220,10 +220,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"amputee-gym: error: {exc}", file=sys.stderr)
         return 2
     except Exception as exc:  # solver and gait failures: say what failed, not a traceback
+        from .equations.compiled import CacheError
         from .solver import SolverError
         from .walkers.gait import GaitError
 
-        if isinstance(exc, (SolverError, GaitError)) and not args.debug:
+        if isinstance(exc, (SolverError, GaitError, CacheError)) and not args.debug:
             print(f"amputee-gym: error: {exc}", file=sys.stderr)
             return 1
         raise

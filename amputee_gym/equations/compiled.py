@@ -16,6 +16,7 @@ import hashlib
 import json
 import os
 import shutil
+import stat
 import sys
 import tempfile
 import time
@@ -530,11 +531,88 @@ def _sha256(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
+class CacheError(RuntimeError):
+    """The equation cache directory cannot be used safely. Names the path, what is
+    wrong with it, and what would fix it."""
+
+
+#: the formulations a model compiles to (``symbolic.derive``)
+FORMULATIONS = ("reduced", "full")
+
+
+def _check_private_dir(path: Path, what: str) -> None:
+    """Refuse a directory another user could write into (as ssh refuses such key
+    files): it must be a directory, owned by this user, not writable by group or
+    others, and writable by this user."""
+    try:
+        st = os.stat(path)
+    except OSError as exc:
+        raise CacheError(f"{what} {path} cannot be read ({exc.strerror}); set AMPUTEE_GYM_CACHE to a directory "
+                         "of your own") from None
+    if not stat.S_ISDIR(st.st_mode):
+        raise CacheError(f"{what} {path} is not a directory; remove it, or set AMPUTEE_GYM_CACHE to a directory")
+    if hasattr(os, "getuid") and st.st_uid != os.getuid():
+        raise CacheError(f"{what} {path} is owned by uid {st.st_uid}, not by you (uid {os.getuid()}): compiled "
+                         "code from it would run as you; set AMPUTEE_GYM_CACHE to a directory of your own")
+    if st.st_mode & 0o022:
+        raise CacheError(f"{what} {path} is writable by group or others (mode {stat.S_IMODE(st.st_mode):o}): "
+                         f"compiled code from it would run as you; chmod 700 {path}")
+    if not os.access(path, os.W_OK | os.X_OK):
+        raise CacheError(f"{what} {path} is not writable; make it writable, or set AMPUTEE_GYM_CACHE to a "
+                         "writable directory")
+
+
+def secure_cache_root() -> Path:
+    """The cache directory, created with mode 0700 if it is missing, and checked
+    (:func:`_check_private_dir`); raises :class:`CacheError`."""
+    root = cache_root()
+    try:
+        root.mkdir(mode=0o700, parents=True, exist_ok=True)
+    except FileExistsError:
+        raise CacheError(f"equation cache {root} exists and is not a directory; remove it, or set "
+                         "AMPUTEE_GYM_CACHE to a directory") from None
+    except OSError as exc:
+        raise CacheError(f"equation cache {root} cannot be created ({exc.strerror}); set AMPUTEE_GYM_CACHE to a "
+                         "writable directory") from None
+    _check_private_dir(root, "equation cache")
+    return root
+
+
+def _private_file(path: Path) -> bool:
+    """Whether ``path`` is a regular file (not a link) owned by this user and not
+    writable by group or others."""
+    try:
+        st = os.lstat(path)
+    except OSError:
+        return False
+    return (stat.S_ISREG(st.st_mode) and not st.st_mode & 0o022
+            and (not hasattr(os, "getuid") or st.st_uid == os.getuid()))
+
+
+def _entry_is_trusted(entry: Path) -> bool:
+    """Whether a cache entry may be loaded: a real directory (not a link) owned by this
+    user, not writable by group or others, holding private regular files."""
+    try:
+        st = os.lstat(entry)
+    except OSError:
+        return False
+    if stat.S_ISLNK(st.st_mode) or not stat.S_ISDIR(st.st_mode) or st.st_mode & 0o022:
+        return False
+    if hasattr(os, "getuid") and st.st_uid != os.getuid():
+        return False
+    return all(_private_file(entry / f) for f in ("meta.json", "kernels.so"))
+
+
 def _load_entry(model: Model, final: Path, t0: float) -> CompiledSystem | None:
-    """The cached entry if it is complete and intact; None (with a warning) if it is corrupt."""
-    meta_path, so = final / "meta.json", final / "kernels.so"
-    if not (meta_path.exists() and so.exists()):
+    """The cached entry if it is complete, intact and trusted; None otherwise (with a
+    warning when an entry is there but corrupt or untrusted, which is then rebuilt)."""
+    if not os.path.lexists(final):
         return None
+    if not _entry_is_trusted(final):
+        warnings.warn(f"amputee_gym: cache entry {final} is a link, or is not a private directory of regular files "
+                      "owned by you; it is not loaded, and is rebuilt", RuntimeWarning, stacklevel=3)
+        return None
+    meta_path, so = final / "meta.json", final / "kernels.so"
     try:
         meta = json.loads(meta_path.read_text())
         if meta.get("so_sha256") != _sha256(so):
@@ -546,36 +624,78 @@ def _load_entry(model: Model, final: Path, t0: float) -> CompiledSystem | None:
         return None
 
 
+def _remove(path: Path) -> None:
+    """Remove a file, a link or a directory tree (a link is removed, not followed)."""
+    if path.is_symlink() or path.is_file():
+        path.unlink(missing_ok=True)
+    elif path.exists():
+        shutil.rmtree(path, ignore_errors=True)
+
+
+def _sweep_abandoned_builds(root: Path) -> None:
+    """Remove the temporary build folders of builder processes that no longer run."""
+    for tmp in root.glob(".build-*"):
+        try:
+            pid = int(tmp.name.split("-")[1])
+        except (IndexError, ValueError):
+            continue
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            _remove(tmp)
+        except PermissionError:
+            pass
+
+
 def compile_model(model: Model, formulation: str = "reduced", rebuild: bool = False) -> CompiledSystem:
     """The compiled equations of ``model``, from the cache when they are there.
+
+    An entry's path is made of the formulation and the cache key (a hash of the
+    model's equations, the generator version, the compiled step and the compiler
+    flags) alone, never of text from the model file. The cache directory must be the
+    user's own and not writable by others; entries that are links, or not private to
+    the user, are never loaded.
 
     Processes that start cold at once build once: a file lock per cache key makes the
     others wait, then load the published entry. Entries are published atomically
     (built in a temporary directory, then renamed) and carry a checksum of their
     ``.so``, so a truncated file is detected and rebuilt.
     """
+    if formulation not in FORMULATIONS:
+        raise ValueError(f"formulation={formulation!r}; valid: {FORMULATIONS}")
     t0 = time.perf_counter()
     key = cache_key(model, formulation)
-    final = cache_root() / f"{model.name}-{formulation}-{key}"
+    root = secure_cache_root()
+    final = root / f"{formulation}-{key}"
     if not rebuild:
         hit = _load_entry(model, final, t0)
         if hit is not None:
             return hit
-    final.parent.mkdir(parents=True, exist_ok=True)
-    with open(final.parent / f".{final.name}.lock", "w") as lock:
+    flags = os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0)
+    try:
+        fd = os.open(root / f".{final.name}.lock", flags, 0o600)
+    except OSError as exc:
+        raise CacheError(f"cannot open the lock file of cache entry {final} ({exc.strerror}); a link there is "
+                         "refused; remove it, or set AMPUTEE_GYM_CACHE to another directory") from None
+    with os.fdopen(fd, "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)  # one builder per key; the others wait here
         try:
             if not rebuild:
                 hit = _load_entry(model, final, t0)  # built by another process meanwhile
                 if hit is not None:
                     return hit
-            tmp = Path(tempfile.mkdtemp(prefix=f".{model.name}-", dir=final.parent))
-            meta = _build(model, formulation, tmp, _stderr_progress(f"{model.name} ({formulation})"))
-            meta["so_sha256"] = _sha256(tmp / "kernels.so")
-            (tmp / "meta.json").write_text(json.dumps(meta))
-            if final.exists():
-                shutil.rmtree(final, ignore_errors=True)
-            os.replace(tmp, final)  # atomic: a reader sees the whole entry or none of it
+            _sweep_abandoned_builds(root)
+            tmp = Path(tempfile.mkdtemp(prefix=f".build-{os.getpid()}-", dir=root))
+            try:
+                meta = _build(model, formulation, tmp, _stderr_progress(f"{model.name} ({formulation})"))
+                meta["so_sha256"] = _sha256(tmp / "kernels.so")
+                (tmp / "meta.json").write_text(json.dumps(meta))
+                if os.path.lexists(final):
+                    _remove(final)
+                os.replace(tmp, final)  # atomic: a reader sees the whole entry or none of it
+            except BaseException:
+                _remove(tmp)
+                raise
         finally:
             fcntl.flock(lock, fcntl.LOCK_UN)
     return CompiledSystem(model, meta, final / "kernels.so", BuildInfo(False, time.perf_counter() - t0, final))

@@ -30,8 +30,7 @@ import sympy as sp
 
 from ..model.elements import COORD_INDEX, Coordinates, Element
 from ..model.model import Model, ModelError
-
-FORMULATIONS = ("reduced", "full")
+from .compiled import FORMULATIONS
 
 
 @dataclass

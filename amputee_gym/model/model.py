@@ -30,6 +30,28 @@ class ModelError(ValueError):
     element or field at fault, and what would be valid."""
 
 
+#: the longest model, element or node name [characters]
+MAX_NAME_LENGTH = 100
+
+
+def check_name(src: str, where: str, name: object) -> None:
+    """A name that is safe in a file name and a message: 1 to :data:`MAX_NAME_LENGTH`
+    printable characters, with no path separator, no NUL, not ``.``-led."""
+    if not isinstance(name, str) or not name:
+        raise ModelError(f"{src}: {where} must be a non-empty string, got {_short(name)}")
+    if len(name) > MAX_NAME_LENGTH:
+        raise ModelError(f"{src}: {where} is {len(name)} characters long; at most {MAX_NAME_LENGTH}")
+    if "/" in name or "\\" in name or name.startswith(".") or not name.isprintable():
+        raise ModelError(f"{src}: {where} {_short(name)} must not contain '/', '\\', NUL or control characters, "
+                         "nor start with '.'")
+
+
+def _short(v: object, n: int = 60) -> str:
+    """``repr(v)``, cut to ``n`` characters."""
+    r = repr(v)
+    return r if len(r) <= n else r[:n] + "…"
+
+
 @dataclass
 class PlaceStep:
     """One entry of the placing chain: place ``element`` from the already placed node
@@ -111,6 +133,7 @@ class Model:
         """Check the whole model; raise :class:`ModelError` naming the file, the thing at
         fault and what would be valid."""
         src = self.source
+        check_name(src, "name", self.name)
         if len(set(self.nodes)) != len(self.nodes):
             dup = sorted({n for n in self.nodes if self.nodes.count(n) > 1})
             raise ModelError(f"{src}: nodes listed twice: {dup}")
