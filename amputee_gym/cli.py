@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 import time
 from pathlib import Path
@@ -14,6 +15,91 @@ from .model import load_model, shipped_models
 from .model.model import ModelError
 
 DEFAULT_MODEL = "amputee_walker"
+
+
+#: the time steps the CLI accepts [s]: finer is slow, coarser is garbage
+DT_RANGE_S = (1e-5, 1e-2)
+#: the longest walk the CLI simulates [s] and the most heel strikes
+MAX_DURATION_S = 3600.0
+MAX_STEPS = 100_000
+#: a walk whose energy balance error exceeds this share of the energy that flowed is an error
+MAX_BALANCE_SHARE = 0.05
+
+
+def _number(text: str, option: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{option} {text!r}: not a number") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"{option} {text!r}: must be a finite number")
+    return v
+
+
+def _dt(text: str) -> float:
+    v = _number(text, "--dt")
+    lo, hi = DT_RANGE_S
+    if not lo <= v <= hi:
+        raise argparse.ArgumentTypeError(f"--dt {text}: the time step must lie in [{lo:g}, {hi:g}] s")
+    return v
+
+
+def _slope(text: str) -> float:
+    v = _number(text, "--slope")
+    if abs(v) > 45:
+        raise argparse.ArgumentTypeError(f"--slope {text}: give a slope within ±45 degrees")
+    return v
+
+
+def _duration(text: str) -> float:
+    v = _number(text, "--duration")
+    if not 0 < v <= MAX_DURATION_S:
+        raise argparse.ArgumentTypeError(f"--duration {text}: give a duration in (0, {MAX_DURATION_S:g}] s")
+    return v
+
+
+def _steps(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--steps {text!r}: not a whole number") from None
+    if not 1 <= v <= MAX_STEPS:
+        raise argparse.ArgumentTypeError(f"--steps {text}: give a number of heel strikes in [1, {MAX_STEPS}]")
+    return v
+
+
+def _seconds(text: str) -> float:
+    v = _number(text, "--seconds")
+    if not 0 < v <= 600:
+        raise argparse.ArgumentTypeError(f"--seconds {text}: give wall seconds per case in (0, 600]")
+    return v
+
+
+def check_output_file(path: str | None, option: str) -> None:
+    """Refuse, before any work, an output file that cannot be written: its folder
+    missing, or the path a directory (``-`` is standard output)."""
+    if path is None or path == "-":
+        return
+    p = Path(path)
+    if p.is_dir():
+        raise ModelError(f"{option} {path}: is a directory; give a file name")
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.is_dir():
+        raise ModelError(f"{option} {path}: the folder {parent} does not exist")
+    if not os.access(parent, os.W_OK):
+        raise ModelError(f"{option} {path}: the folder {parent} is not writable")
+
+
+def check_output_dir(path: str | None, option: str) -> None:
+    """Refuse, before any work, an output folder that cannot be created or written."""
+    if path is None:
+        return
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise ModelError(f"{option} {path}: exists and is not a directory")
+    existing = next((a for a in [p, *p.parents] if a.exists()), Path("."))
+    if not existing.is_dir() or not os.access(existing, os.W_OK):
+        raise ModelError(f"{option} {path}: cannot be created or written ({existing} is not a writable folder)")
 
 
 def _write_json(data: Any, dest: str) -> None:
@@ -50,13 +136,12 @@ def cmd_passive(args: argparse.Namespace) -> int:
     from .solver import Settings, Simulator
     from .walkers.gait import gait_summary, walk
 
+    check_output_file(args.json, "--json")
+    check_output_file(args.rerun, "--rerun")
+    check_output_dir(args.plots, "--plots")
     model, slope = _model_and_slope(args)
     if not model.feet:
         raise ModelError(f"{model.source}: model {model.name!r} has no feet; passive walking needs a walker model")
-    if args.steps is not None and args.steps < 1:
-        raise ModelError(f"--steps {args.steps}: give a positive number of steps")
-    if args.duration is not None and not args.duration > 0:
-        raise ModelError(f"--duration {args.duration}: give a positive duration in seconds")
     sim = Simulator(model, Settings(dt=args.dt))
     sim.reset(slope=slope)
     logger = None
@@ -104,6 +189,15 @@ def cmd_passive(args: argparse.Namespace) -> int:
             print(f"wrote {path}", file=out)
     if args.json:
         _write_json(summary, args.json)
+    if res.reason.startswith("solver"):
+        print(f"amputee-gym: error: the walk stopped on a solver failure: {res.reason}", file=sys.stderr)
+        return 1
+    flowed = res.impact_loss_J + res.dissipated_J + res.penalty_release_J + abs(res.actuator_work_J)
+    if abs(res.energy_balance_error_J) > MAX_BALANCE_SHARE * max(flowed, 1e-9) and res.duration_s > 0:
+        print(f"amputee-gym: error: the energy balance is off by {res.energy_balance_error_J:.3g} J against "
+              f"{flowed:.3g} J dissipated and lost: the time step --dt {args.dt:g} s is too coarse for "
+              f"{model.name!r}; try a smaller one (default 0.001 s)", file=sys.stderr)
+        return 1
     return 0
 
 
@@ -123,7 +217,11 @@ def cmd_limit_cycle(args: argparse.Namespace) -> int:
     from .solver import Settings, Simulator
     from .walkers.gait import find_limit_cycle, limit_cycle_summary
 
+    check_output_file(args.json, "--json")
+    check_output_file(args.png, "--png")
     model, slope = _model_and_slope(args)
+    if not model.feet:
+        raise ModelError(f"{model.source}: model {model.name!r} has no feet; a limit cycle needs a walker model")
     sim = Simulator(model, Settings(dt=args.dt))
     say = (lambda m: print(f"[limit-cycle] {m}", file=sys.stderr, flush=True))
     if args.sweep:
@@ -150,8 +248,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     """Measure environment throughput (and Walker2d-v5's, when MuJoCo is installed)."""
     from .bench import run_bench
 
-    if not args.seconds > 0:
-        raise ModelError(f"--seconds {args.seconds}: give a positive number of seconds per case")
+    check_output_file(args.json, "--json")
     data = run_bench(args.seconds, quick=args.quick, progress=lambda m: print(f"[bench] {m}", file=sys.stderr))
     if args.json:
         _write_json(data, args.json)
@@ -181,10 +278,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("passive", help="the scripted passive gait (ballistic walk) of a walker")
     p.add_argument("model", nargs="?", default=DEFAULT_MODEL, help=f"model name or file (default {DEFAULT_MODEL})")
-    p.add_argument("--slope", type=float, default=None, help="slope in degrees (default: the model's)")
-    p.add_argument("--steps", type=int, default=None, help="stop after N heel strikes (default 20)")
-    p.add_argument("--duration", type=float, default=None, help="stop after S seconds of simulated time")
-    p.add_argument("--dt", type=float, default=1e-3, help="time step in seconds (default 0.001)")
+    p.add_argument("--slope", type=_slope, default=None, help="slope in degrees (default: the model's)")
+    p.add_argument("--steps", type=_steps, default=None, help="stop after N heel strikes (default 20)")
+    p.add_argument("--duration", type=_duration, default=None, help="stop after S seconds of simulated time")
+    p.add_argument("--dt", type=_dt, default=1e-3, help="time step in seconds (default 0.001)")
     p.add_argument("--json", default=None, metavar="FILE|-", help="write the summary as JSON")
     p.add_argument("--rerun", default=None, metavar="FILE.rrd", help="write a Rerun recording")
     p.add_argument("--plots", default=None, metavar="DIR", help="write PNG pictures of the walk")
@@ -192,15 +289,15 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("limit-cycle", help="periodic gait by Newton shooting, with Floquet multipliers")
     p.add_argument("model", help="model name or file")
-    p.add_argument("--slope", type=float, default=None, help="slope in degrees (default: the model's)")
-    p.add_argument("--dt", type=float, default=1e-3, help="time step in seconds (default 0.001)")
+    p.add_argument("--slope", type=_slope, default=None, help="slope in degrees (default: the model's)")
+    p.add_argument("--dt", type=_dt, default=1e-3, help="time step in seconds (default 0.001)")
     p.add_argument("--json", default=None, metavar="FILE|-", help="write the result as JSON")
     p.add_argument("--sweep", default=None, metavar="START:STOP:N", help="continue the cycle over slopes (degrees)")
     p.add_argument("--png", default=None, help="bifurcation diagram file for --sweep")
     p.set_defaults(func=cmd_limit_cycle)
 
     p = sub.add_parser("bench", help="environment throughput against MuJoCo's Walker2d-v5")
-    p.add_argument("--seconds", type=float, default=5.0, help="wall seconds per case (default 5)")
+    p.add_argument("--seconds", type=_seconds, default=5.0, help="wall seconds per case (default 5)")
     p.add_argument("--quick", action="store_true", help="only the default env (and Walker2d-v5)")
     p.add_argument("--json", default=None, metavar="FILE|-", help="write the results as JSON")
     p.set_defaults(func=cmd_bench)
