@@ -90,8 +90,10 @@ def test_passive_json_to_stdout_and_bad_arguments(capsys):
     assert main(["passive", "compass_gait", "--steps", "2", "--json", "-"]) == 0
     d = json.loads(capsys.readouterr().out)
     assert d["n_steps"] == 2
-    assert main(["passive", "compass_gait", "--steps", "0"]) == 2
-    assert "give a positive number of steps" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exc:  # argparse's usage error
+        main(["passive", "compass_gait", "--steps", "0"])
+    assert exc.value.code == 2
+    assert "give a number of heel strikes in [1, 100000]" in capsys.readouterr().err
     assert main(["passive", "pendulum"]) == 2
     assert "has no feet" in capsys.readouterr().err
     assert main(["limit-cycle", "compass_gait", "--sweep", "3:4"]) == 2
