@@ -38,25 +38,124 @@ def shipped_models() -> dict[str, Path]:
 
 def resolve_model_path(name_or_path: str | Path) -> Path:
     """A shipped model name or a path to a model file."""
+    if not isinstance(name_or_path, (str, Path)) or not str(name_or_path) or "\0" in str(name_or_path):
+        raise ModelError(f"model {name_or_path!r}: give a shipped model's name or the path of a .yaml model file")
     p = Path(name_or_path)
-    if p.suffix in (".yaml", ".yml") and p.exists():
-        return p
     models = shipped_models()
-    if str(name_or_path) in models:
+    if str(name_or_path) in models and p.suffix == "":
         return models[str(name_or_path)]
+    if p.exists() or p.is_symlink():
+        if p.suffix not in (".yaml", ".yml"):
+            raise ModelError(f"{p}: is not a model file: model files end in .yaml or .yml")
+        return p
     raise ModelError(
         f"model {str(name_or_path)!r}: no such file, and not a shipped model; shipped models are {sorted(models)}"
     )
+
+
+#: the largest model file read [bytes]
+MAX_MODEL_FILE_BYTES = 1 << 20
+#: the most YAML nodes a model file may expand to, aliases followed
+MAX_YAML_NODES = 100_000
+
+
+class _ModelYamlLoader(yaml.SafeLoader):
+    """PyYAML's safe loader, refusing a mapping that repeats a key."""
+
+    def construct_mapping(self, node, deep=False):
+        seen: dict[Any, int] = {}
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            try:
+                hash(key)
+            except TypeError:
+                raise yaml.constructor.ConstructorError(None, None, "a mapping key must be a plain value",
+                                                        key_node.start_mark) from None
+            if key in seen:
+                raise yaml.constructor.ConstructorError(
+                    None, None, f"key {key!r} appears twice in one mapping (first on line {seen[key] + 1})",
+                    key_node.start_mark)
+            seen[key] = key_node.start_mark.line
+        return super().construct_mapping(node, deep=deep)
+
+
+def _expanded_size(node, memo: dict[int, int], limit: int) -> int:
+    """The number of nodes ``node`` stands for with every alias expanded (memoised on
+    node identity, so a shared subtree costs one visit)."""
+    k = id(node)
+    if k in memo:
+        return memo[k]
+    memo[k] = limit + 1  # a node that contains itself expands without end
+    n = 1
+    if isinstance(node, yaml.SequenceNode):
+        for child in node.value:
+            n += _expanded_size(child, memo, limit)
+            if n > limit:
+                break
+    elif isinstance(node, yaml.MappingNode):
+        for kn, vn in node.value:
+            n += _expanded_size(kn, memo, limit) + _expanded_size(vn, memo, limit)
+            if n > limit:
+                break
+    memo[k] = n
+    return n
+
+
+def _yaml_problem(exc: yaml.YAMLError) -> str:
+    """A YAML error in one line: where, and what."""
+    mark = getattr(exc, "problem_mark", None)
+    problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+    where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark is not None else ""
+    return f"{where}{problem}"
+
+
+def read_model_file(path: Path) -> Any:
+    """The parsed YAML of a model file, within the limits: a regular file of at most
+    :data:`MAX_MODEL_FILE_BYTES`, UTF-8 text, no repeated key, at most
+    :data:`MAX_YAML_NODES` nodes with aliases expanded."""
+    try:
+        st = path.stat()
+    except OSError as exc:
+        raise ModelError(f"{path}: cannot be read ({exc.strerror})") from None
+    import stat as stat_mod
+
+    if not stat_mod.S_ISREG(st.st_mode):
+        raise ModelError(f"{path}: is not a regular file (a directory or a device); give a model file")
+    if st.st_size > MAX_MODEL_FILE_BYTES:
+        raise ModelError(f"{path}: is {st.st_size} bytes; a model file has at most {MAX_MODEL_FILE_BYTES} bytes")
+    try:
+        with open(path, "rb") as f:
+            raw = f.read(MAX_MODEL_FILE_BYTES + 1)
+    except OSError as exc:
+        raise ModelError(f"{path}: cannot be read ({exc.strerror})") from None
+    if len(raw) > MAX_MODEL_FILE_BYTES:
+        raise ModelError(f"{path}: is larger than {MAX_MODEL_FILE_BYTES} bytes, the most a model file may have")
+    if b"\0" in raw:
+        raise ModelError(f"{path}: holds NUL bytes: not a text file; give a YAML model file")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ModelError(f"{path}: is not UTF-8 text (byte {exc.start}); give a YAML model file") from None
+    loader = _ModelYamlLoader(text)
+    try:
+        node = loader.get_single_node()
+        if node is None:
+            return None
+        if _expanded_size(node, {}, MAX_YAML_NODES) > MAX_YAML_NODES:
+            raise ModelError(f"{path}: expands to more than {MAX_YAML_NODES} YAML nodes with its aliases followed "
+                             "(an alias bomb?); a model file needs far fewer")
+        return loader.construct_document(node)
+    except yaml.YAMLError as exc:
+        raise ModelError(f"{path}: not valid YAML: {_yaml_problem(exc)}") from None
+    finally:
+        loader.dispose()
 
 
 def load_model(name_or_path: str | Path, **overrides: Any) -> Model:
     """Load a model by shipped name or path; ``overrides`` replace top-level fields
     (e.g. ``slope_deg=4``)."""
     path = resolve_model_path(name_or_path)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise ModelError(f"{path}: not valid YAML: {exc}") from None
+    data = read_model_file(path)
     if not isinstance(data, dict):
         raise ModelError(f"{path}: the file must hold a mapping of fields, got {type(data).__name__}")
     data.update(overrides)

@@ -10,6 +10,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import reprlib
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -46,10 +47,16 @@ def check_name(src: str, where: str, name: object) -> None:
                          "nor start with '.'")
 
 
-def _short(v: object, n: int = 60) -> str:
-    """``repr(v)``, cut to ``n`` characters."""
-    r = repr(v)
-    return r if len(r) <= n else r[:n] + "…"
+_REPR = reprlib.Repr()
+_REPR.maxstring = _REPR.maxother = 60
+_REPR.maxlist = _REPR.maxdict = _REPR.maxtuple = 6
+_REPR.maxlevel = 3
+
+
+def _short(v: object) -> str:
+    """A bounded ``repr(v)`` for messages: a huge or deeply nested value is cut, never
+    expanded in full."""
+    return _REPR.repr(v)
 
 
 @dataclass
