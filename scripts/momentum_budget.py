@@ -74,7 +74,7 @@ def budget(env: AmputeeWalkEnv, policy, seed: int, skip_s: float = 4.0, max_step
             _, m = angular_momentum(sim, s, pt)
             G = centre_of_mass(sim, s)
             Mg.append(m)
-            tilt.append(-env.total_mass * (G[1] - pt[1]) * float(s.p[ix]))
+            tilt.append(-env.model.total_mass * (G[1] - pt[1]) * float(s.p[ix]))
             lead.append(G[0] - pt[0])
         obs, _, term, _, info = env.step(policy(obs, env))
         strikes += [t for t, kind, _ in info.get("events", ()) if kind == "heel_strike" and t > skip_s]

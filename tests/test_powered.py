@@ -46,7 +46,7 @@ def test_positive_swing_torque_swings_the_swing_thigh_forward(sim):
     """Whichever leg swings, a positive profile value opens the swing thigh ahead of the
     stance thigh faster than with no torque."""
     model = sim.model
-    legs = model.meta["legs"]
+    legs = {leg.foot: leg.segments for leg in model.walker.legs}
     cs = sim.cs
     theta = {name: cs.index(model.element(elems[0]).nodes[1], "theta") for name, elems in legs.items()}
     sim.reset(slope=math.radians(2.25))

@@ -23,6 +23,7 @@ from .elements import (
     UnilateralConstraint,
 )
 from .model import Model, ModelError, PlaceStep, Placing
+from .walker import WALKER_FIELDS, Walker, default_hip_node, make_leg
 
 MODELS_DIR = Path(__file__).resolve().parents[2] / "configs" / "models"
 
@@ -74,7 +75,7 @@ def _str_or_none(src: str, where: str, key: str, v: Any) -> str | None:
 # ------------------------------------------------------------------------------------
 _TOP_KEYS = {
     "name", "description", "references", "format", "gravity", "slope_deg", "slope_rad", "nodes", "elements",
-    "fix", "fixin", "feet", "constraints", "unilateral", "actuators", "placing", "initial_fixin", "initial_active", "meta", "contact",
+    "fix", "fixin", "feet", "constraints", "unilateral", "actuators", "placing", "initial_fixin", "initial_active", "walker", "contact",
 }
 
 
@@ -152,9 +153,60 @@ def _check_keys(src: str, where: str, d: dict, valid: set[str]) -> None:
         raise ModelError(f"{src}: {where}: unknown field(s) {sorted(extra)}; valid: {sorted(valid)}")
 
 
+def _walker(src: str, raw: Any, feet: Any, elements: list[Element], actuators: list[Actuator]) -> Walker | None:
+    """The ``walker:`` section as a :class:`Walker` (None when the file has none).
+
+    Legs are keyed by their foot's name; a foot's ``leg:`` field is its leg's label
+    (the foot's name when absent). Without ``hip_node`` the hip is
+    :func:`~.walker.default_hip_node`; without ``torque_actuators``, every torque
+    actuator in the file's order. The model's validation checks the rest."""
+    labels = {}
+    for i, p in enumerate(_list(src, "feet", feet)):
+        if "leg" in p:
+            if not isinstance(p["leg"], str) or not p["leg"]:
+                raise ModelError(f"{src}: feet[{i}]: leg = {p['leg']!r} must be a name (the leg's label)")
+            labels[p["name"]] = p["leg"]
+    if raw is None:
+        if labels:
+            raise ModelError(f"{src}: feet: {sorted(labels)} give a leg label (leg:), but the file has no 'walker:' "
+                             "section listing the legs; add one or drop the labels")
+        return None
+    w = _mapping(src, "walker", raw)
+    _check_keys(src, "walker", w, set(WALKER_FIELDS))
+    for key in ("legs", "leg_length_m"):
+        if key not in w:
+            raise ModelError(f"{src}: walker: needs '{key}'; fields are {list(WALKER_FIELDS)} "
+                             "(legs: {foot: [thigh, shank, ..., foot element]}, leg_length_m: hip to foot [m])")
+    legs_raw = w["legs"]
+    if not isinstance(legs_raw, dict) or not legs_raw:
+        raise ModelError(f"{src}: walker.legs: expected a mapping of foot name -> list of element names from "
+                         f"thigh to foot, got {legs_raw!r}")
+    legs = []
+    for foot, segs in legs_raw.items():
+        if not isinstance(segs, list) or not all(isinstance(x, str) for x in segs):
+            raise ModelError(f"{src}: walker.legs.{foot}: expected a list of element names from thigh to foot, "
+                             f"got {segs!r}")
+        legs.append(make_leg(labels.get(foot, str(foot)), str(foot), segs, elements))
+    for foot, label in labels.items():
+        if foot not in legs_raw:
+            raise ModelError(f"{src}: feet: foot {foot!r} gives the leg label {label!r}, but walker.legs lists no "
+                             f"leg for it; legs are listed for {sorted(map(str, legs_raw))}")
+    hip = w.get("hip_node", default_hip_node(elements))
+    torques = w.get("torque_actuators", [a.name for a in actuators if a.kind == "torque"])
+    if not isinstance(torques, list) or not all(isinstance(x, str) for x in torques):
+        raise ModelError(f"{src}: walker.torque_actuators: expected a list of actuator names, got {torques!r}")
+    length = w["leg_length_m"]
+    return Walker(legs=tuple(legs), hip_node=hip, symmetric=w.get("symmetric", False),
+                  leg_length_m=float(length) if isinstance(length, int) and not isinstance(length, bool) else length,
+                  torque_actuators=tuple(torques), body_mass_kg=w.get("body_mass_kg"), height_m=w.get("height_m"))
+
+
 def model_from_dict(data: dict, source: str = "<memory>") -> Model:
     """Build a validated :class:`Model` from the named format (a parsed YAML mapping)."""
     src = source
+    if "meta" in data:
+        raise ModelError(f"{src}: top level: unknown field 'meta'; the walker's description (legs, leg_length_m, "
+                         f"symmetric, ...) is the 'walker:' section, with fields {list(WALKER_FIELDS)}")
     _check_keys(src, "top level", data, _TOP_KEYS)
     name = data.get("name") or Path(source).stem
     if not isinstance(name, str):
@@ -182,7 +234,7 @@ def model_from_dict(data: dict, source: str = "<memory>") -> Model:
     for group, is_foot in (("fixin", False), ("feet", True)):
         for i, p in enumerate(_list(src, group, data.get(group))):
             p = _mapping(src, f"{group}[{i}]", p)
-            _check_keys(src, f"{group}[{i}]", p, {"name", "node", "coords", "leg"})
+            _check_keys(src, f"{group}[{i}]", p, {"name", "node", "coords"} | ({"leg"} if is_foot else set()))
             if not isinstance(p.get("name"), str):
                 raise ModelError(f"{src}: {group}[{i}]: needs a 'name' (a string)")
             coords = p.get("coords", ["x", "y"])
@@ -190,7 +242,6 @@ def model_from_dict(data: dict, source: str = "<memory>") -> Model:
                 raise ModelError(f"{src}: {group}[{i}]: coords must be a list of x, y, theta")
             coords = tuple(coords)
             pins.append(Pin(name=p["name"], node=p.get("node"), coords=coords, is_foot=is_foot))
-    legs = {p["name"]: str(p.get("leg", p["name"])) for p in _list(src, "feet", data.get("feet"))}
 
     lin = []
     for i, c in enumerate(_list(src, "constraints", data.get("constraints"))):
@@ -265,8 +316,8 @@ def model_from_dict(data: dict, source: str = "<memory>") -> Model:
         name=name, nodes=nodes, elements=elements, placing=placing, fixes=fixes, pins=pins,
         linear_constraints=lin, unilateral=uni, actuators=acts, slope=slope,
         gravity=_num(src, "top level", "gravity", data.get("gravity", 9.81)),
-        description=str(data.get("description", "")).strip(), initial_pins=list(initial), legs=legs,
-        source=source, meta=dict(_mapping(src, "meta", data.get("meta") or {})),
+        description=str(data.get("description", "")).strip(), initial_pins=list(initial),
+        source=source, walker=_walker(src, data.get("walker"), data.get("feet"), elements, acts),
         min_step_length=_num(src, "contact", "min_step_length_m", contact.get("min_step_length_m", 0.05)),
         arm_height=_num(src, "contact", "arm_height_m", contact.get("arm_height_m", 1e-4)),
     )

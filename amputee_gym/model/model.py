@@ -11,7 +11,9 @@ import hashlib
 import json
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
 
 from .elements import (
     COORDS,
@@ -22,6 +24,9 @@ from .elements import (
     Pin,
     UnilateralConstraint,
 )
+
+if TYPE_CHECKING:
+    from .walker import Walker
 
 
 class ModelError(ValueError):
@@ -71,14 +76,15 @@ class Model:
     gravity: float = 9.81  # m/s²
     description: str = ""
     initial_pins: list[str] = field(default_factory=list)
-    legs: dict[str, str] = field(default_factory=dict)  # foot pin name -> leg label
     #: a swing foot strikes only this far [m] ahead of the stance foot (mid-stance
     #: scuffing of a straight swing leg is ignored, as in the passive-walking literature)
     min_step_length: float = 0.05
     #: a released foot can strike again only after rising this high [m]
     arm_height: float = 1e-4
     source: str = "<memory>"
-    meta: dict[str, Any] = field(default_factory=dict)
+    #: the walker's legs, hip node and leg length (the file's ``walker:`` section);
+    #: None for a model that is not a walker
+    walker: Walker | None = None
 
     def __post_init__(self) -> None:
         self.validate()
@@ -99,6 +105,18 @@ class Model:
     @property
     def feet(self) -> list[Pin]:
         return [p for p in self.pins if p.is_foot]
+
+    @property
+    def total_mass(self) -> float:
+        """The model's mass [kg]: the sum of its elements' masses, gathered at their
+        centre nodes and summed in node order, so that it is the same float as the sum
+        of the compiled system's absolute masses (``cs.masses``)."""
+        at_node = dict.fromkeys(self.nodes, 0.0)
+        for el in self.elements:
+            m = float(getattr(el, "m", 0.0))
+            if m:
+                at_node[el.centre] += m
+        return float(np.sum(np.fromiter(at_node.values(), dtype=float, count=len(at_node))))
 
     def gravity_vector(self, slope: float | None = None) -> tuple[float, float]:
         """g⃗ = g (sin γ, −cos γ) [m/s²] (SPEC §1), γ the slope [rad]."""
@@ -222,6 +240,8 @@ class Model:
             raise ModelError(f"{src}: slope {math.degrees(self.slope):.3g} deg must be finite and within ±45 deg")
         if not (self.gravity > 0 and math.isfinite(self.gravity)):
             raise ModelError(f"{src}: gravity {self.gravity} must be a positive number (m/s^2)")
+        if self.walker is not None:
+            self.walker.validate(self)
 
     # ------------------------------------------------------------------------------
     def equation_spec(self) -> dict[str, Any]:

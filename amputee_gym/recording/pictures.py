@@ -57,15 +57,12 @@ def stick_strip(model: Any, cs: Any, traj: dict[str, np.ndarray], steps: list, p
 def phase_portraits(model: Any, cs: Any, traj: dict[str, np.ndarray], path: Path) -> Path:
     """Angle against rate of each leg segment."""
     plt = _plt()
-    legs = model.meta.get("legs") or {}
+    legs = model.walker.legs if model.walker is not None else ()
     fig, ax = plt.subplots(figsize=FIGSIZE, dpi=DPI)
-    for leg, elems in legs.items():
-        for e in elems:
-            el = model.element(e)
-            if not hasattr(el, "la"):
-                continue
-            k = cs.index(el.nodes[1], "theta")
-            ax.plot(traj["q"][:, k], traj["qd"][:, k], lw=0.8, label=f"{leg}: {e}")
+    for leg in legs:
+        for e in leg.axis_segments:
+            k = cs.index(model.element(e).nodes[1], "theta")
+            ax.plot(traj["q"][:, k], traj["qd"][:, k], lw=0.8, label=f"{leg.label}: {e}")
     ax.set_xlabel("angle from the slope normal [rad]")
     ax.set_ylabel("rate [rad/s]")
     ax.set_title(f"{model.name}: phase portraits of the leg segments")

@@ -76,7 +76,9 @@ def with_slope(sim: Simulator, state: State, slope: float) -> State:
 
 
 def leg_label(sim: Simulator, foot: str) -> str:
-    return sim.model.legs.get(foot, foot)
+    """The label of ``foot``'s leg (the foot's name where the walker lists no leg for it)."""
+    w = sim.model.walker
+    return w.leg(foot).label if w is not None and foot in w.feet else foot
 
 
 def hip_height(sim: Simulator, s: State) -> float:
@@ -96,8 +98,8 @@ class FallIndices:
     """Where the env's fall measures sit in the absolute positions q: per leg with a
     knee (a second segment with an axis), the thigh's and shank's angle indices (knee
     flexion is their difference [rad]); the y indices of the nodes that are not feet;
-    the hip node (the ``hat`` element's first node, else the first element's) and its
-    x and y indices."""
+    the hip node and its
+    x and y indices (the walker's ``hip_node``)."""
 
     knees: dict[str, tuple[int, int]]
     non_foot_y: np.ndarray
@@ -107,13 +109,14 @@ class FallIndices:
 
 
 def fall_indices(model, cs) -> FallIndices:
-    """The :class:`FallIndices` of ``model`` compiled as ``cs``."""
-    legs = model.meta.get("legs") or {}
-    knees = {leg: (cs.index(model.element(el[0]).nodes[1], "theta"), cs.index(model.element(el[1]).nodes[1], "theta"))
-             for leg, el in legs.items() if len(el) >= 2 and hasattr(model.element(el[1]), "la")}
+    """The :class:`FallIndices` of ``model`` (a walker) compiled as ``cs``."""
+    w = model.walker
+    knees = {leg.foot: (cs.index(model.element(leg.thigh).nodes[1], "theta"),
+                        cs.index(model.element(leg.shank).nodes[1], "theta"))
+             for leg in w.legs if leg.shank is not None}
     feet = {f.node for f in model.feet}
     non_foot_y = np.array([3 * k + 1 for k, n in enumerate(model.nodes) if n not in feet], dtype=int)
-    hip = next((el.nodes[0] for el in model.elements if el.name == "hat"), model.elements[0].nodes[0])
+    hip = w.hip_node
     return FallIndices(knees, non_foot_y, hip, cs.index(hip, "x"), cs.index(hip, "y"))
 
 
@@ -123,7 +126,7 @@ def walk(sim: Simulator, n_steps: int | None = 10, duration: float | None = None
     """Walk from ``sim.state`` until ``n_steps`` heel strikes, ``duration`` [s] or a fall."""
     s0 = sim.state
     assert s0 is not None, "reset the simulator first"
-    leg_len = float(sim.model.meta.get("leg_length_m", 1.0))
+    leg_len = sim.model.walker.leg_length_m
     fall_height = 0.5 * leg_len
     steps: list[StepRecord] = []
     t_last = s0.t
@@ -179,7 +182,7 @@ def walk(sim: Simulator, n_steps: int | None = 10, duration: float | None = None
             break
     s = sim.state
     e = s.energy
-    mass = float(sum(getattr(el, "m", 0.0) for el in sim.model.elements))
+    mass = sim.model.total_mass
     return WalkResult(
         steps=steps, fell=fell, reason=reason, duration_s=s.t - s0.t,
         distance_m=(x_last - x_start), energy_balance_error_J=sim.energy_balance_error(s),
@@ -258,8 +261,9 @@ class PoincareMap:
     def __init__(self, sim: Simulator, period_steps: int | None = None, max_step_time: float = 5.0):
         self.sim = sim
         self.cs = sim.cs
-        legs = sim.model.meta.get("legs") or {}
-        self.symmetric = bool(sim.model.meta.get("symmetric", False))
+        w = sim.model.walker
+        legs = {leg.foot: list(leg.segments) for leg in w.legs} if w is not None else {}
+        self.symmetric = w.symmetric if w is not None else False
         self.period_steps = period_steps or (1 if self.symmetric else 2)
         self.max_step_time = max_step_time
         self._perm = self._leg_permutation(legs) if self.period_steps % 2 == 1 else None
@@ -268,7 +272,7 @@ class PoincareMap:
         """z index permutation and foot renaming that swap the two legs."""
         m = self.sim.model
         if len(legs) != 2:
-            raise GaitError(f"{m.name}: a one-step map needs meta.legs with two legs of matching elements")
+            raise GaitError(f"{m.name}: a one-step map needs walker.legs with two legs of matching elements")
         (la, ea), (lb, eb) = legs.items()
         node_map: dict[str, str] = {}
         for x, y in zip(ea, eb):

@@ -69,7 +69,9 @@ def angular_momentum(sim: Simulator, state: State, point: tuple[float, float] | 
 
 
 def centre_of_mass(sim: Simulator, state: State) -> np.ndarray:
-    """The walker's centre of mass ``(x, y)`` [m] in the slope frame."""
+    """The walker's centre of mass ``(x, y)`` [m] in the slope frame, weighted by the
+    state's masses (runtime mass parameters included, so with the file's masses the
+    weights sum to ``Model.total_mass``)."""
     cs = sim.cs
     q = cs.positions(state.z, state.p)
     tot, r = 0.0, np.zeros(2)

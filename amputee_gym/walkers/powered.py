@@ -62,9 +62,10 @@ from typing import Any, Callable
 
 import numpy as np
 
+from ..model.elements import Actuator
 from ..solver.simulator import Simulator
 from ..solver.state import State
-from .gait import FALL_HEIGHT, MAX_KNEE_FLEXION_RAD, GaitError, PoincareMap, fall_indices, walk, with_slope
+from .gait import FALL_HEIGHT, MAX_KNEE_FLEXION_RAD, GaitError, PoincareMap, fall_indices, leg_label, walk, with_slope
 
 #: the optimisation's constraints (see the module docstring)
 KNEE_MARGIN_S = 0.02
@@ -105,16 +106,23 @@ class HipProfile:
                    {k: float(v) for k, v in d["window_s"].items()})
 
 
+def hip_actuator(sim: Simulator) -> Actuator:
+    """The hip torque actuator a powered gait drives: the walker's first torque actuator."""
+    m = sim.model
+    w = m.walker
+    if w is None or not w.torque_actuators or len(w.legs) != 2:
+        raise GaitError(f"model {m.name!r}: a powered gait needs a walker: section with a hip torque actuator "
+                        f"and two legs (actuators {[a.name for a in m.actuators]}, "
+                        f"legs {sorted(w.feet) if w is not None else []})")
+    return next(a for a in m.actuators if a.name == w.torque_actuators[0])
+
+
 def swing_plus(sim: Simulator) -> str:
     """The foot whose thigh a positive hip actuator value swings forward (the thigh
     that carries the actuator's node)."""
     m = sim.model
-    hip = next((a for a in m.actuators if a.kind == "torque"), None)
-    legs = m.meta.get("legs") or {}
-    if hip is None or len(legs) != 2:
-        raise GaitError(f"model {m.name!r}: a powered gait needs one hip torque actuator and two legs "
-                        f"(actuators {[a.name for a in m.actuators]}, legs {sorted(legs)})")
-    return next(name for name, elems in legs.items() if hip.node in m.element(elems[0]).nodes)
+    hip = hip_actuator(sim)
+    return next(leg.foot for leg in m.walker.legs if hip.node in m.element(leg.thigh).nodes)
 
 
 @dataclass
@@ -150,7 +158,7 @@ def powered_stride(sim: Simulator, pm: PoincareMap, start: State, profile: HipPr
     complete them."""
     cs = sim.cs
     n_steps = pm.period_steps if n_steps is None else int(n_steps)
-    i_hip = cs.param(f"{next(a for a in sim.model.actuators if a.kind == 'torque').name}.u")
+    i_hip = cs.param(f"{hip_actuator(sim).name}.u")
     plus = swing_plus(sim)
     dt = sim.settings.dt
     sim.reset(start)
@@ -231,7 +239,7 @@ class _FallWatch:
 
 def _knee_stop_of(sim: Simulator, foot: str) -> str:
     """The penalty knee stop of ``foot``'s leg (by the model's naming, knee_stop_<leg>)."""
-    leg = sim.model.legs.get(foot, foot)
+    leg = leg_label(sim, foot)
     for name in (f"knee_stop_{foot}", f"knee_stop_{leg}"):
         if any(u.name == name for u in sim.model.unilateral):
             return name
@@ -315,7 +323,7 @@ class PeriodicGaitProblem:
             raise ValueError(f"max_knee_flexion={max_knee_flexion} rad must lie in (0, pi] and fall_height="
                              f"{fall_height} (leg lengths) in [0, 1), as AmputeeWalkEnv's")
         self.max_knee_flexion = float(max_knee_flexion)
-        self._leg_length = float(sim.model.meta.get("leg_length_m", 1.0))
+        self._leg_length = sim.model.walker.leg_length_m
         self.min_hip_m = float(fall_height) * self._leg_length
         if n_coeffs < 1:
             raise ValueError(f"n_coeffs={n_coeffs}: give at least one sine coefficient per step")
@@ -330,9 +338,9 @@ class PeriodicGaitProblem:
         self.K = int(n_coeffs)
         first = self.pm.stance_of(self.ref)
         self.feet = (first, next(f.name for f in sim.model.feet if f.name != first))
-        hip = next(a for a in sim.model.actuators if a.kind == "torque")
+        hip = hip_actuator(sim)
         self.max_torque = float(hip.limit if max_torque is None else max_torque)
-        self.mass = float(sim.cs.masses.reshape(-1, 3)[:, 0].sum())
+        self.mass = sim.model.total_mass
         self._cache: dict[bytes, StrideResult | None] = {}
         self._n_knees = len(fall_indices(sim.model, sim.cs).knees)
 

@@ -80,7 +80,9 @@ placing:
     thigh_sound: -1.069433122
     socket: -0.662428364
     pylon: -0.662428364
-meta:
+walker:
+  hip_node: H
+  torque_actuators: [hip]
   symmetric: false
   legs: {sound: [thigh_sound, shank_sound, foot_sound], prosthetic: [socket, pylon, foot_prosthetic]}
   leg_length_m: 0.859250

@@ -29,7 +29,9 @@ placing:
   rates:
     leg_right: -1.09238
     leg_left: -0.37737
-meta:
+walker:
+  hip_node: H
+  torque_actuators: [hip_torque]
   symmetric: true
   legs: {right: [leg_right], left: [leg_left]}
   leg_length_m: 1.0

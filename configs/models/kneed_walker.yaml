@@ -47,7 +47,9 @@ placing:
     thigh_right: -1.1014
     thigh_left: -0.0399
     shank_left: -0.0399
-meta:
+walker:
+  hip_node: H
+  torque_actuators: [hip_torque]
   symmetric: true
   legs: {right: [thigh_right, shank_right], left: [thigh_left, shank_left]}
   leg_length_m: 1.0

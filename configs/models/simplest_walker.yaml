@@ -31,7 +31,8 @@ placing:
   rates:
     leg_right: -0.62589
     leg_left: -0.57638
-meta:
+walker:
+  hip_node: H
   symmetric: true
   legs: {right: [leg_right, foot_right], left: [leg_left, foot_left]}
   leg_length_m: 1.0

@@ -1,0 +1,184 @@
+"""The walker's description: its legs, hip node, leg length and torque actuators.
+
+A model file's ``walker:`` section says which elements form each leg (from thigh to
+foot, keyed by the foot pin's name), where the hip is, and the leg length [m] that
+the fall heights are measured in. Models that are not walkers (the pendulums, the
+four-bar) have none. The section shapes no equation: it is not part of the
+equation cache key.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+from .elements import Element, FreeRigidBody
+from .model import ModelError
+
+if TYPE_CHECKING:
+    from .model import Model
+
+#: the fields of a ``walker:`` section
+WALKER_FIELDS = ("legs", "hip_node", "leg_length_m", "symmetric", "torque_actuators", "body_mass_kg", "height_m")
+
+
+def is_axis_body(el: Element) -> bool:
+    """Whether ``el`` is a body with an axis and a centre node (R or F with three
+    nodes, S, D, O): the segments whose angle is a leg's joint angle."""
+    return isinstance(el, FreeRigidBody)
+
+
+@dataclass(frozen=True)
+class Leg:
+    """One leg: its ``label`` ("sound", "prosthetic", "left", ...), the name of its
+    foot pin, its element names from thigh to foot, and which of them are bodies with
+    an axis (:func:`is_axis_body`), in the same order."""
+
+    label: str
+    foot: str
+    segments: tuple[str, ...]
+    axis_segments: tuple[str, ...]
+
+    @property
+    def thigh(self) -> str:
+        """The first segment (a body with an axis)."""
+        return self.segments[0]
+
+    @property
+    def shank(self) -> str | None:
+        """The second segment when it is a body with an axis (the leg has a knee), else None."""
+        if len(self.segments) >= 2 and self.segments[1] in self.axis_segments:
+            return self.segments[1]
+        return None
+
+
+def make_leg(label: str, foot: str, segments: tuple[str, ...] | list[str], elements: list[Element]) -> Leg:
+    """A :class:`Leg` whose ``axis_segments`` are read from ``elements`` (names not
+    among them are left for :meth:`Walker.validate` to report)."""
+    by_name = {el.name: el for el in elements}
+    segs = tuple(segments)
+    return Leg(label=label, foot=foot, segments=segs,
+               axis_segments=tuple(s for s in segs if s in by_name and is_axis_body(by_name[s])))
+
+
+def default_hip_node(elements: list[Element]) -> str:
+    """The hip node when a walker section names none: the first node of the element
+    named ``hat``, else of the first element."""
+    hat = next((el for el in elements if el.name == "hat"), elements[0])
+    return hat.nodes[0]
+
+
+def _positive(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v > 0
+
+
+@dataclass(frozen=True)
+class Walker:
+    """A validated walker description (a model file's ``walker:`` section).
+
+    ``legs`` in the file's order; ``hip_node``, the node whose height the fall checks
+    watch and whose x is the walker's progress; ``leg_length_m`` [m], the unit of the
+    fall heights; ``symmetric``, whether the legs mirror each other (one step is then
+    the gait's period); ``torque_actuators``, the hip torque actuators' names (the
+    first is the hip a controller drives); ``body_mass_kg`` [kg] and ``height_m`` [m]
+    of the person the model was built for, where the file gives them."""
+
+    legs: tuple[Leg, ...]
+    hip_node: str
+    leg_length_m: float
+    symmetric: bool = False
+    torque_actuators: tuple[str, ...] = ()
+    body_mass_kg: float | None = None
+    height_m: float | None = None
+
+    def leg(self, name: str) -> Leg:
+        """The leg whose foot pin or label is ``name``."""
+        for lg in self.legs:
+            if lg.foot == name:
+                return lg
+        for lg in self.legs:
+            if lg.label == name:
+                return lg
+        raise ModelError(f"no leg {name!r}; legs by foot: {[lg.foot for lg in self.legs]}, "
+                         f"by label: {[lg.label for lg in self.legs]}")
+
+    @property
+    def feet(self) -> tuple[str, ...]:
+        """The legs' foot pin names, in the legs' order."""
+        return tuple(lg.foot for lg in self.legs)
+
+    def validate(self, model: Model) -> None:
+        """Check the description against ``model``; a :class:`ModelError` names the
+        file, the field and what would be valid."""
+        src = model.source
+        elements = {el.name: el for el in model.elements}
+        feet = {p.name: p for p in model.feet}
+        if not isinstance(self.legs, tuple) or not self.legs or not all(isinstance(lg, Leg) for lg in self.legs):
+            raise ModelError(f"{src}: walker.legs must list at least one leg; feet are {sorted(feet)}")
+        seen_feet: dict[str, str] = {}
+        seen_labels: dict[str, str] = {}
+        seen_segments: dict[str, str] = {}
+        for lg in self.legs:
+            where = f"walker.legs.{lg.foot}"
+            if lg.foot not in feet:
+                kind = "a fixin block, not a foot" if lg.foot in {p.name for p in model.pins} else "not a pin"
+                raise ModelError(f"{src}: {where}: {lg.foot!r} is {kind}; a leg is keyed by its foot's name, "
+                                 f"feet are {sorted(feet)}")
+            if lg.foot in seen_feet:
+                raise ModelError(f"{src}: {where}: the leg of foot {lg.foot!r} is listed twice; list each foot once")
+            seen_feet[lg.foot] = lg.foot
+            if not isinstance(lg.label, str) or not lg.label:
+                raise ModelError(f"{src}: {where}: the leg's label {lg.label!r} must be a non-empty name")
+            if lg.label in seen_labels:
+                raise ModelError(f"{src}: {where}: the label {lg.label!r} is used by the legs of feet "
+                                 f"{seen_labels[lg.label]!r} and {lg.foot!r}; each leg needs its own label")
+            seen_labels[lg.label] = lg.foot
+            if not lg.segments:
+                raise ModelError(f"{src}: {where}: a leg needs at least one segment (element names from thigh to foot)")
+            for s in lg.segments:
+                if s not in elements:
+                    raise ModelError(f"{src}: {where}: unknown element {s!r}; elements are {sorted(elements)}")
+                if s in seen_segments:
+                    owner = seen_segments[s]
+                    raise ModelError(f"{src}: {where}: element {s!r} is listed "
+                                     f"{'twice in this leg' if owner == lg.foot else f'in the leg of foot {owner!r} too'}; "
+                                     "each element belongs to one leg, once")
+                seen_segments[s] = lg.foot
+            axis = tuple(s for s in lg.segments if is_axis_body(elements[s]))
+            if lg.axis_segments != axis:
+                raise ModelError(f"{src}: {where}: axis_segments {list(lg.axis_segments)} are not the leg's bodies "
+                                 f"with an axis {list(axis)}")
+            if not is_axis_body(elements[lg.thigh]):
+                raise ModelError(f"{src}: {where}: the first segment {lg.thigh!r} ({elements[lg.thigh].TYPE} with "
+                                 f"{len(elements[lg.thigh].nodes)} node(s)) is not a body with an axis; a leg starts "
+                                 f"at its thigh (R or F with three nodes, S, D or O); its bodies with an axis are "
+                                 f"{list(axis)}")
+            foot_node = feet[lg.foot].node
+            if not any(foot_node in elements[s].nodes for s in lg.segments):
+                raise ModelError(f"{src}: {where}: the node {foot_node!r} of foot {lg.foot!r} is a node of none of "
+                                 f"the leg's segments {list(lg.segments)}; list the leg's elements down to its foot")
+        if not isinstance(self.hip_node, str) or self.hip_node not in model.nodes:
+            raise ModelError(f"{src}: walker.hip_node: unknown node {self.hip_node!r}; nodes are {model.nodes}")
+        if not _positive(self.leg_length_m):
+            raise ModelError(f"{src}: walker.leg_length_m = {self.leg_length_m!r} must be a positive finite number "
+                             "(the leg length [m], hip to foot)")
+        if not isinstance(self.symmetric, bool):
+            raise ModelError(f"{src}: walker.symmetric = {self.symmetric!r} must be true or false")
+        if self.symmetric and (len(self.legs) != 2 or len(self.legs[0].segments) != len(self.legs[1].segments)):
+            raise ModelError(f"{src}: walker.symmetric: true needs two legs of as many segments each; legs are "
+                             f"{ {lg.foot: list(lg.segments) for lg in self.legs} }")
+        torques = [a.name for a in model.actuators if a.kind == "torque"]
+        if not isinstance(self.torque_actuators, tuple):
+            raise ModelError(f"{src}: walker.torque_actuators must be a list of actuator names; torque actuators "
+                             f"are {torques}")
+        for name in self.torque_actuators:
+            if name not in torques:
+                what = "a force actuator" if name in {a.name for a in model.actuators} else "not an actuator"
+                raise ModelError(f"{src}: walker.torque_actuators: {name!r} is {what}; torque actuators are {torques}")
+        if len(set(self.torque_actuators)) != len(self.torque_actuators):
+            raise ModelError(f"{src}: walker.torque_actuators {list(self.torque_actuators)} lists an actuator twice")
+        for key in ("body_mass_kg", "height_m"):
+            v = getattr(self, key)
+            if v is not None and not _positive(v):
+                raise ModelError(f"{src}: walker.{key} = {v!r} must be a positive finite number, or left out")
