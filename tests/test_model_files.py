@@ -122,7 +122,8 @@ def test_knee_spring_variant_spans_the_knee_as_its_geometry_says(tmp_path):
     from amputee_gym.equations.compiled import compile_model
     from amputee_gym.solver.hht import Settings
     from amputee_gym.solver.simulator import Simulator
-    from amputee_gym.walkers.gait import fall_indices, walk
+    from amputee_gym.walkers.falls import fall_indices
+    from amputee_gym.walkers.gait import walk
 
     out = tmp_path / "ks.yaml"
     r = subprocess.run([sys.executable, str(ROOT / "scripts" / "knee_spring_variant.py"), "--k", "8000",

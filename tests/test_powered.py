@@ -91,6 +91,10 @@ def test_committed_gait_is_periodic_and_its_work_pays_its_losses(sim):
     assert speed == pytest.approx(summary["speed_m_s"], rel=1e-6)
     assert profile.peak_torque() <= 60.0 + 1e-6
     assert min(r.clearance_m) > 0.0 and min(r.knee_margin_s) > 0.0 and r.scuffs == 0
+    # the search held the gait to the env's fall limits: no sample of its stride is a fall
+    assert r.fall_reason is None
+    assert max(r.knee_flexion_rad.values()) < math.radians(100.0) and r.lowest_node_m > 0.0
+    assert r.lowest_hip_m > 0.6 * 0.85925
     # Energy: W_actuator + m g L sin γ = losses + ΔE, to within the integrator's error,
     # which must shrink as the step halves (measured: 8.2 % of the losses at 2 ms, 2.6 %
     # at 1 ms; the losses move most, the stiff knee-stop transients' dissipation).

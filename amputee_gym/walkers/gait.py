@@ -15,7 +15,6 @@ period, with the legs swapped; for an asymmetric one a stride of two steps.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
@@ -26,6 +25,9 @@ from ..solver.hht import SolverError, active_rows
 from ..solver.simulator import Simulator
 from ..solver.start import correct_positions, project_velocities
 from ..solver.state import State
+from .falls import WALK_FALL_LIMITS, FallCheck
+# the env imports these from this module
+from .falls import FALL_HEIGHT, MAX_KNEE_FLEXION_RAD, FallIndices, fall_indices  # noqa: F401
 
 
 class GaitError(RuntimeError):
@@ -81,53 +83,14 @@ def leg_label(sim: Simulator, foot: str) -> str:
     return w.leg(foot).label if w is not None and foot in w.feet else foot
 
 
-def hip_height(sim: Simulator, s: State) -> float:
-    """Height [m] of the highest node above the ground (a fall detector)."""
-    q = sim.cs.positions(s.z, s.p)
-    return float(q[1::3].max())
-
-
-#: the env's fall criteria (AmputeeWalkEnv's defaults, which the powered-gait search
-#: also holds its gaits to): the most knee flexion [rad], the least hip height [leg lengths]
-MAX_KNEE_FLEXION_RAD = math.radians(100.0)
-FALL_HEIGHT = 0.6
-
-
-@dataclass
-class FallIndices:
-    """Where the env's fall measures sit in the absolute positions q: per leg with a
-    knee (a second segment with an axis), the thigh's and shank's angle indices (knee
-    flexion is their difference [rad]); the y indices of the nodes that are not feet;
-    the hip node and its
-    x and y indices (the walker's ``hip_node``)."""
-
-    knees: dict[str, tuple[int, int]]
-    non_foot_y: np.ndarray
-    hip_node: str
-    hip_x: int
-    hip_y: int
-
-
-def fall_indices(model, cs) -> FallIndices:
-    """The :class:`FallIndices` of ``model`` (a walker) compiled as ``cs``."""
-    w = model.walker
-    knees = {leg.foot: (cs.index(model.element(leg.thigh).nodes[1], "theta"),
-                        cs.index(model.element(leg.shank).nodes[1], "theta"))
-             for leg in w.legs if leg.shank is not None}
-    feet = {f.node for f in model.feet}
-    non_foot_y = np.array([3 * k + 1 for k, n in enumerate(model.nodes) if n not in feet], dtype=int)
-    hip = w.hip_node
-    return FallIndices(knees, non_foot_y, hip, cs.index(hip, "x"), cs.index(hip, "y"))
-
-
 def walk(sim: Simulator, n_steps: int | None = 10, duration: float | None = None, record: bool = False,
          max_step_time: float = 5.0, on_step: Callable[[StepRecord], None] | None = None,
          on_sample: Callable[[Simulator], None] | None = None) -> WalkResult:
-    """Walk from ``sim.state`` until ``n_steps`` heel strikes, ``duration`` [s] or a fall."""
+    """Walk from ``sim.state`` until ``n_steps`` heel strikes, ``duration`` [s] or a fall
+    (:data:`~.falls.WALK_FALL_LIMITS`: the highest node below half a leg length)."""
     s0 = sim.state
     assert s0 is not None, "reset the simulator first"
-    leg_len = sim.model.walker.leg_length_m
-    fall_height = 0.5 * leg_len
+    fall = FallCheck(sim.model, sim.cs, WALK_FALL_LIMITS)
     steps: list[StepRecord] = []
     t_last = s0.t
     stance = next((f.name for f in sim.model.feet if f.name in s0.active), None)
@@ -174,8 +137,9 @@ def walk(sim: Simulator, n_steps: int | None = 10, duration: float | None = None
                     on_step(rec)
                 t_last, x_last, stance, knee_events = ev.t, ev.data["x"], ev.name, 0
         ev_seen = len(sim.events)
-        if hip_height(sim, sim.state) < fall_height:
-            fell, reason = True, "fell: the walker's highest point dropped below half a leg length"
+        why = fall.reason(sim.cs.positions(sim.state.z, sim.state.p))
+        if why is not None:
+            fell, reason = True, why
             break
         if sim.state.t - t_last > max_step_time:
             fell, reason = True, f"no heel strike within {max_step_time} s"

@@ -30,7 +30,8 @@ output's derivative by forward differences from one set of strides:
   ground; the env's fall criteria (:class:`~amputee_gym.env.AmputeeWalkEnv` ends an
   episode on them), so that a gait found here is one the env lets walk: each knee
   flexed at most ``max_knee_flexion`` (100°), no node but a foot below the ground,
-  the hip above ``fall_height`` (0.6) leg lengths; optionally a least speed;
+  the hip above ``fall_height`` (0.6) leg lengths (:data:`~.falls.ENV_FALL_LIMITS`,
+  checked by :class:`~.falls.FallCheck`); optionally a least speed;
 - objective: the speed (maximised), or the mechanical cost of transport (positive
   work / (m g L)).
 
@@ -65,7 +66,8 @@ import numpy as np
 from ..model.elements import Actuator
 from ..solver.simulator import Simulator
 from ..solver.state import State
-from .gait import FALL_HEIGHT, MAX_KNEE_FLEXION_RAD, GaitError, PoincareMap, fall_indices, leg_label, walk, with_slope
+from .falls import ENV_FALL_LIMITS, FALL_HEIGHT, MAX_KNEE_FLEXION_RAD, FallCheck, FallLimits
+from .gait import GaitError, PoincareMap, leg_label, walk, with_slope
 
 #: the optimisation's constraints (see the module docstring)
 KNEE_MARGIN_S = 0.02
@@ -133,7 +135,8 @@ class StrideResult:
     strike time minus the time the swing knee reached its stop) and the swing foot's
     clearance [m], and the scuffs the simulator counted; over the whole stride, each
     leg's largest knee flexion [rad] (thigh angle minus shank angle, as the env
-    measures it), the lowest node that is not a foot [m] and the lowest hip [m]."""
+    measures it), the lowest node that is not a foot [m], the lowest hip [m], and the
+    first reason the stride's fall limits (the env's, by default) gave, None if none."""
 
     state: State
     time_s: float
@@ -148,14 +151,17 @@ class StrideResult:
     lowest_node_m: float = math.inf
     lowest_hip_m: float = math.inf
     steps: list = field(default_factory=list)
+    fall_reason: str | None = None
 
 
 def powered_stride(sim: Simulator, pm: PoincareMap, start: State, profile: HipProfile,
-                   max_step_time: float = 2.0, n_steps: int | None = None) -> StrideResult:
+                   max_step_time: float = 2.0, n_steps: int | None = None,
+                   fall_limits: FallLimits = ENV_FALL_LIMITS) -> StrideResult:
     """Walk ``n_steps`` steps (default ``pm.period_steps``, a stride) from ``start``
     under ``profile`` (the torque is set at each time step from the profile at the
-    step's midpoint); raise :class:`GaitError` if the walker falls or does not
-    complete them."""
+    step's midpoint); raise :class:`GaitError` if the walker falls (by
+    :func:`~.gait.walk`'s limits) or does not complete them. The result's extremes of
+    the fall measures are those of ``fall_limits``'s checker."""
     cs = sim.cs
     n_steps = pm.period_steps if n_steps is None else int(n_steps)
     i_hip = cs.param(f"{hip_actuator(sim).name}.u")
@@ -165,7 +171,7 @@ def powered_stride(sim: Simulator, pm: PoincareMap, start: State, profile: HipPr
     track = {"t": start.t, "stance": pm.stance_of(start), "seen": 0, "k": 0}
     heights: list[list[tuple[float, float]]] = [[] for _ in range(n_steps)]
     other = {f.name: next(g.name for g in sim.model.feet if g.name != f.name) for f in sim.model.feet}
-    watch = _FallWatch(sim)
+    watch = _FallWatch(FallCheck(sim.model, cs, fall_limits))
 
     def set_torque(sim: Simulator) -> None:
         for e in sim.events[track["seen"]:]:
@@ -217,19 +223,24 @@ def powered_stride(sim: Simulator, pm: PoincareMap, start: State, profile: HipPr
         positive_work_J=e1.positive_actuator_work - e0.positive_actuator_work,
         actuator_work_J=e1.actuator_work - e0.actuator_work, losses_J=e1.losses - e0.losses,
         knee_margin_s=margins, clearance_m=clearance, scuffs=sim.scuffs, knee_flexion_rad=dict(watch.flexion),
-        lowest_node_m=watch.lowest_node, lowest_hip_m=watch.lowest_hip, steps=res.steps)
+        lowest_node_m=watch.lowest_node, lowest_hip_m=watch.lowest_hip, steps=res.steps, fall_reason=watch.reason)
 
 
 class _FallWatch:
-    """The extremes of the env's fall measures (:func:`~.gait.fall_indices`) over a
-    walk, sampled from absolute positions q."""
+    """The extremes of a fall check's measures over a walk, sampled from absolute
+    positions q: each knee's largest flexion [rad], the lowest non-foot node [m] and
+    the lowest hip [m]; and the check's first fall reason."""
 
-    def __init__(self, sim: Simulator):
-        self.ix = fall_indices(sim.model, sim.cs)
+    def __init__(self, check: FallCheck):
+        self.check = check
+        self.ix = check.indices
         self.flexion = {leg: -math.inf for leg in self.ix.knees}
         self.lowest_node = self.lowest_hip = math.inf
+        self.reason: str | None = None
 
     def sample(self, q: np.ndarray) -> None:
+        if self.reason is None:
+            self.reason = self.check.reason(q)
         for leg, (a, b) in self.ix.knees.items():
             self.flexion[leg] = max(self.flexion[leg], float(q[a] - q[b]))
         if self.ix.non_foot_y.size:
@@ -322,9 +333,12 @@ class PeriodicGaitProblem:
         if not (0 < max_knee_flexion <= math.pi and 0 <= fall_height < 1):
             raise ValueError(f"max_knee_flexion={max_knee_flexion} rad must lie in (0, pi] and fall_height="
                              f"{fall_height} (leg lengths) in [0, 1), as AmputeeWalkEnv's")
-        self.max_knee_flexion = float(max_knee_flexion)
-        self._leg_length = sim.model.walker.leg_length_m
-        self.min_hip_m = float(fall_height) * self._leg_length
+        #: the env's fall measures, with this problem's knee and hip limits
+        self.fall_limits = FallLimits(hip_height_legs=float(fall_height), max_knee_flexion_rad=float(max_knee_flexion),
+                                      non_foot_node_on_ground=True)
+        self.fall = FallCheck(sim.model, sim.cs, self.fall_limits)
+        self.max_knee_flexion = self.fall.max_knee_flexion_rad
+        self.min_hip_m = self.fall.hip_min_m
         if n_coeffs < 1:
             raise ValueError(f"n_coeffs={n_coeffs}: give at least one sine coefficient per step")
         self.sim = sim
@@ -342,7 +356,7 @@ class PeriodicGaitProblem:
         self.max_torque = float(hip.limit if max_torque is None else max_torque)
         self.mass = sim.model.total_mass
         self._cache: dict[bytes, StrideResult | None] = {}
-        self._n_knees = len(fall_indices(sim.model, sim.cs).knees)
+        self._n_knees = len(self.fall.indices.knees)
 
     @property
     def n(self) -> int:
@@ -374,7 +388,7 @@ class PeriodicGaitProblem:
         key = w.tobytes()
         if key not in self._cache:
             try:
-                r = powered_stride(self.sim, self.pm, self.start(w), self.profile(w))
+                r = powered_stride(self.sim, self.pm, self.start(w), self.profile(w), fall_limits=self.fall_limits)
                 if min(r.knee_margin_s) < 0:
                     raise GaitError("a swing knee was off its stop at the heel strike")
             except (GaitError, np.linalg.LinAlgError):
@@ -509,7 +523,7 @@ class PeriodicGaitProblem:
     def rechart(self, w: np.ndarray, slope: float) -> tuple["PeriodicGaitProblem", np.ndarray]:
         """The problem at ``slope`` charted at ``w``'s start state, and ``w`` in it."""
         pr = PeriodicGaitProblem(self.sim, self.start(w), slope, self.K, self.max_torque, self.knee_margin_s,
-                                 self.clearance_m, self.max_knee_flexion, self.min_hip_m / self._leg_length)
+                                 self.clearance_m, self.max_knee_flexion, self.fall_limits.hip_height_legs)
         w2 = w.copy()
         w2[:2 * self.d] = 0.0
         return pr, w2
