@@ -71,7 +71,7 @@ def toy_reward_term():
     @rewards.register("hip_height", "m")
     def hip_height(o: rewards.StepOutcome) -> float:
         """Hip height above the slope at the step's end [m]."""
-        return float(o.env.sim.aux()["q"][o.env.falls.hip_x + 1])
+        return float(o.env.sim.aux()["q"][o.env.falls.indices.hip_y])
 
     yield hip_height
     rewards.unregister("hip_height")

@@ -38,10 +38,33 @@ def test_env_rollout_matches_the_recording(case):
     assert run["termination"] == ref["termination"]
 
 
+def _same(got, ref, rel: float, path: str = "") -> None:
+    """``got`` equals ``ref`` in structure, strings, integers and flags, and in floats
+    to ``rel`` relative."""
+    if isinstance(ref, dict):
+        assert isinstance(got, dict) and sorted(got) == sorted(ref), path
+        for k in ref:
+            _same(got[k], ref[k], rel, f"{path}.{k}")
+    elif isinstance(ref, list):
+        assert isinstance(got, list) and len(got) == len(ref), path
+        for i, (g, r) in enumerate(zip(got, ref)):
+            _same(g, r, rel, f"{path}[{i}]")
+    elif isinstance(ref, float) and not isinstance(ref, bool):
+        assert got == pytest.approx(ref, rel=rel, abs=0.0), path
+    else:
+        assert got == ref, path
+
+
 @pytest.mark.parametrize("walker", rr.WALKERS)
 def test_passive_walk_matches_the_recording(walker):
+    # bit for bit, but for the cost of transport: walk() divides by Model.total_mass, the
+    # one total mass, summed in node order where walk() once summed in element order
+    # (70.125 against 70.12499999999999 kg for the amputee walker: 1 ulp)
     ref = json.loads((rr.DATA / f"passive_{walker}.json").read_text())
-    assert rr.cli_json("passive", walker, "--steps", str(rr.PASSIVE_STEPS)) == ref
+    got = rr.cli_json("passive", walker, "--steps", str(rr.PASSIVE_STEPS))
+    assert got["cost_of_transport"] == pytest.approx(ref.pop("cost_of_transport"), rel=1e-12, abs=0.0)
+    got.pop("cost_of_transport")
+    _same(got, ref, rel=0.0)
 
 
 @pytest.mark.parametrize("walker", rr.WALKERS)

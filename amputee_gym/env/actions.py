@@ -72,9 +72,10 @@ class HipTorque(ActionMode):
 
     @classmethod
     def build(cls, model, cs, options):
-        hip = next((a for a in model.actuators if a.kind == "torque"), None)
+        hip = model.hip_actuator
         if hip is None:
-            raise ValueError(f"model {model.name!r} has no torque actuator; an action mode with 'hip' needs one")
+            raise ValueError(f"model {model.name!r} has no hip torque actuator (walker.torque_actuators); an "
+                             "action mode with 'hip' needs one")
         mt = options.get("max_hip_torque")
         mt = hip.limit if mt is None else mt
         if isinstance(mt, bool) or not isinstance(mt, (int, float)) or not (math.isfinite(mt) and mt > 0):

@@ -23,12 +23,12 @@ from ..model.loader import load_model
 from ..solver.hht import Settings, SolverError
 from ..solver.simulator import Simulator
 from ..solver.state import State
-from ..walkers.gait import FALL_HEIGHT, MAX_KNEE_FLEXION_RAD
+from ..walkers.falls import FALL_HEIGHT, MAX_KNEE_FLEXION_RAD
 from ..walkers.momentum import angular_momentum
 from .actions import ACTION_MODES, Damping, HipTorque, build_action_mode, hydraulic_elements
 from .observations import ObservationLayout
 from .rewards import RENAMED_KEYWORDS, Reward, StepOutcome, resolve_weights
-from .termination import FallDetector
+from .termination import env_fall_check
 
 #: the registered action modes' names
 MODES = tuple(ACTION_MODES)
@@ -208,6 +208,9 @@ class AmputeeWalkEnv(gym.Env):
         self.randomize = _check_randomize(randomize)
         self.model = load_model(model)
         self.model_name = self.model.name
+        if self.model.walker is None:
+            raise ValueError(f"model {self.model.name!r} has no walker: section (legs, feet, hip); AmputeeWalk "
+                             "needs a walker model")
         self.cs = compile_model(self.model, formulation)
         extra = dict(solver or {})
         bad = set(extra) - set(SOLVER_OPTIONS)
@@ -225,19 +228,19 @@ class AmputeeWalkEnv(gym.Env):
         hip = self.actions.part(HipTorque)
         #: the action's hip torque entry, or None when the action mode sets none
         self.hip_entry = hip[1] if hip else None
-        self.hip = next((a for a in m.actuators if a.kind == "torque"), None)
+        self.hip = m.hip_actuator
         self.max_hip_torque = hip[0].max_torque_Nm if hip else (
             float(max_hip_torque) if max_hip_torque is not None else (self.hip.limit if self.hip else 0.0))
         self.damping_bounds = damping_bounds
         self.hydraulics = hydraulic_elements(m)
-        self._leg_length = float(m.meta.get("leg_length_m", 1.0))
-        self.falls = FallDetector(m, cs, self._leg_length, fall_height, max_knee_flexion)
-        self.fall_height = self.falls.fall_height_m
+        self._leg_length = m.walker.leg_length_m
+        #: the fall check (amputee_gym/env/termination.py)
+        self.falls = env_fall_check(m, cs, fall_height, max_knee_flexion)
+        self.fall_height = self.falls.hip_min_m
         self.max_knee_flexion = self.falls.max_knee_flexion_rad
         self.render_mode = render_mode
-        self._hip_x = self.falls.hip_x
-        legs = m.meta.get("legs") or {}
-        self.obs_layout = ObservationLayout(m, cs, legs, self._hip_x, self.hydraulics[0] if self.hydraulics else None)
+        self._hip_x = self.falls.indices.hip_x
+        self.obs_layout = ObservationLayout(m, cs, self._hip_x, self.hydraulics[0] if self.hydraulics else None)
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(len(self.obs_layout),), dtype=np.float64)
         self.observation_names = self.obs_layout.names
         self.segments = self.obs_layout.segments
@@ -246,7 +249,7 @@ class AmputeeWalkEnv(gym.Env):
         self.foot_names = [f.name for f in self._feet]
         #: index of the observation's time since the last heel strike [s]
         self.t_heel_index = self.obs_layout.index("time_since_heel_strike")
-        self.total_mass = float(cs.masses.reshape(-1, 3)[:, 0].sum())
+        self.total_mass = m.total_mass
         self._base_state: State | None = None
         self._viewer = None
         self.episode = Episode()

@@ -18,8 +18,9 @@ For the default walker the layout is
 | ``hip_height`` | hip height above the slope | m |
 | ``slope`` | the episode's slope | rad |
 
-The prosthesis block is present only if the model has a hydraulic element and a leg
-named ``prosthetic`` with two segments.
+The segments are those of ``model.walker.legs`` in order; the prosthesis block is
+present only if the model has a hydraulic element and a foot named ``prosthetic``
+whose leg has a shank.
 """
 
 from __future__ import annotations
@@ -42,17 +43,19 @@ class ObservationEntry:
 class ObservationLayout:
     """The entries of a model's observation, and how to fill them from a state."""
 
-    def __init__(self, model, cs, legs: dict[str, list[str]], hip_x: int, hydraulic):
+    def __init__(self, model, cs, hip_x: int, hydraulic):
         entries: list[ObservationEntry] = []
-        self.segments = [e for elems in legs.values() for e in elems if model.element(e).is_segment]
+        w = model.walker
+        self.segments = [e for leg in w.legs for e in leg.axis_segments]
         self._seg_theta = np.array([cs.index(model.element(e).nodes[1], "theta") for e in self.segments],
                                    dtype=np.intp)
         entries += [ObservationEntry(f"angle.{e}", "rad", f"angle of {e} from the slope normal")
                     for e in self.segments]
         entries += [ObservationEntry(f"rate.{e}", "rad/s", f"angular rate of {e}") for e in self.segments]
-        pros = legs.get("prosthetic")
-        self._pknee = (cs.index(model.element(pros[0]).nodes[1], "theta"),
-                       cs.index(model.element(pros[1]).nodes[1], "theta")) if pros and len(pros) >= 2 else None
+        pros = w.leg("prosthetic") if "prosthetic" in w.feet else None
+        self._pknee = (cs.index(model.element(pros.thigh).nodes[1], "theta"),
+                       cs.index(model.element(pros.shank).nodes[1], "theta")) \
+            if pros is not None and pros.shank is not None else None
         self._hyd_ends = None
         if hydraulic is not None and self._pknee is not None:
             self._hyd_ends = (cs.index(hydraulic.nodes[0], "x"), cs.index(hydraulic.nodes[2], "x"))

@@ -45,13 +45,13 @@ class HipSwing:
         if getattr(env, "hip_entry", None) is None:
             raise ValueError(f"the PD hip swing needs an action mode with hip torque; the env has "
                              f"{getattr(env, 'action_mode', None)!r}")
-        legs = env.model.meta.get("legs") or {}
+        w = env.model.walker
         feet = env.foot_names
-        if sorted(legs) != sorted(feet) or len(feet) != 2:
-            raise ValueError(f"model {env.model_name!r}: the PD hip swing needs two legs named as its feet "
-                             f"(legs {sorted(legs)}, feet {feet})")
+        if sorted(w.feet) != sorted(feet) or len(feet) != 2:
+            raise ValueError(f"model {env.model_name!r}: the PD hip swing needs two legs, one per foot "
+                             f"(legs of feet {sorted(w.feet)}, feet {feet})")
         self.feet = tuple(feet)
-        self.legs = tuple((env.obs_index(f"angle.{legs[f][0]}"), env.obs_index(f"rate.{legs[f][0]}"),
+        self.legs = tuple((env.obs_index(f"angle.{w.leg(f).thigh}"), env.obs_index(f"rate.{w.leg(f).thigh}"),
                            env.obs_index(f"stance.{f}")) for f in feet)
         self.t_heel = env.obs_index("time_since_heel_strike")
         #: the foot whose thigh a + hip torque swings forward

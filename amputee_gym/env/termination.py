@@ -16,9 +16,8 @@ from __future__ import annotations
 import math
 from typing import Any
 
-import numpy as np
 
-from ..walkers.gait import FALL_HEIGHT, MAX_KNEE_FLEXION_RAD, fall_indices
+from ..walkers.falls import FALL_HEIGHT, MAX_KNEE_FLEXION_RAD, FallCheck, FallLimits
 
 
 def check_fall_limits(fall_height: Any, max_knee_flexion: Any) -> tuple[float, float]:
@@ -31,29 +30,10 @@ def check_fall_limits(fall_height: Any, max_knee_flexion: Any) -> tuple[float, f
     return float(fall_height), float(max_knee_flexion)
 
 
-class FallDetector:
-    """The env's fall check on absolute positions q [m, rad]."""
-
-    def __init__(self, model, cs, leg_length_m: float, fall_height: float = FALL_HEIGHT,
-                 max_knee_flexion: float = MAX_KNEE_FLEXION_RAD):
-        fall_height, max_knee_flexion = check_fall_limits(fall_height, max_knee_flexion)
-        idx = fall_indices(model, cs)
-        self.model = model
-        self.hip_node, self.hip_x = idx.hip_node, idx.hip_x
-        self.fall_height_m = fall_height * leg_length_m
-        self.max_knee_flexion_rad = max_knee_flexion
-        self._knees = list(idx.knees.values())
-        self._non_foot_y = idx.non_foot_y
-
-    def reason(self, q: np.ndarray) -> str | None:
-        """Why the walker at ``q`` has fallen, or None."""
-        if q[self.hip_x + 1] < self.fall_height_m:
-            return "hip below the fall height"
-        y = q[self._non_foot_y]
-        if y.min() < 0.0:
-            low = np.flatnonzero(y < 0.0)
-            return f"node {self.model.nodes[self._non_foot_y[low[0]] // 3]} touched the ground"
-        for a, b in self._knees:
-            if q[a] - q[b] > self.max_knee_flexion_rad:
-                return "knee flexed past the limit"
-        return None
+def env_fall_check(model, cs, fall_height: float = FALL_HEIGHT,
+                   max_knee_flexion: float = MAX_KNEE_FLEXION_RAD) -> FallCheck:
+    """The env's fall check: the hip below ``fall_height`` leg lengths, a node that is
+    not a foot on the ground, a knee flexed past ``max_knee_flexion`` [rad]."""
+    fall_height, max_knee_flexion = check_fall_limits(fall_height, max_knee_flexion)
+    return FallCheck(model, cs, FallLimits(hip_height_legs=fall_height, max_knee_flexion_rad=max_knee_flexion,
+                                           non_foot_node_on_ground=True))

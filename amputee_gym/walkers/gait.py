@@ -15,7 +15,6 @@ period, with the legs swapped; for an asymmetric one a stride of two steps.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
@@ -25,6 +24,9 @@ from ..solver.hht import SolverError, active_rows
 from ..solver.simulator import Simulator
 from ..solver.start import correct_positions, project_velocities
 from ..solver.state import State
+from .falls import WALK_FALL_LIMITS, FallCheck
+# the env imports these from this module
+from .falls import FALL_HEIGHT, MAX_KNEE_FLEXION_RAD, FallIndices, fall_indices  # noqa: F401
 
 
 class GaitError(RuntimeError):
@@ -75,55 +77,19 @@ def with_slope(sim: Simulator, state: State, slope: float) -> State:
 
 
 def leg_label(sim: Simulator, foot: str) -> str:
-    return sim.model.legs.get(foot, foot)
-
-
-def hip_height(sim: Simulator, s: State) -> float:
-    """Height [m] of the highest node above the ground (a fall detector)."""
-    q = sim.cs.positions(s.z, s.p)
-    return float(q[1::3].max())
-
-
-#: the env's fall criteria (AmputeeWalkEnv's defaults, which the powered-gait search
-#: also holds its gaits to): the most knee flexion [rad], the least hip height [leg lengths]
-MAX_KNEE_FLEXION_RAD = math.radians(100.0)
-FALL_HEIGHT = 0.6
-
-
-@dataclass
-class FallIndices:
-    """Where the env's fall measures sit in the absolute positions q: per leg with a
-    knee (a second segment with an axis), the thigh's and shank's angle indices (knee
-    flexion is their difference [rad]); the y indices of the nodes that are not feet;
-    the hip node (the ``hat`` element's first node, else the first element's) and its
-    x and y indices."""
-
-    knees: dict[str, tuple[int, int]]
-    non_foot_y: np.ndarray
-    hip_node: str
-    hip_x: int
-    hip_y: int
-
-
-def fall_indices(model, cs) -> FallIndices:
-    """The :class:`FallIndices` of ``model`` compiled as ``cs``."""
-    legs = model.meta.get("legs") or {}
-    knees = {leg: (cs.index(model.element(el[0]).nodes[1], "theta"), cs.index(model.element(el[1]).nodes[1], "theta"))
-             for leg, el in legs.items() if len(el) >= 2 and model.element(el[1]).is_segment}
-    feet = {f.node for f in model.feet}
-    non_foot_y = np.array([3 * k + 1 for k, n in enumerate(model.nodes) if n not in feet], dtype=int)
-    hip = next((el.nodes[0] for el in model.elements if el.name == "hat"), model.elements[0].nodes[0])
-    return FallIndices(knees, non_foot_y, hip, cs.index(hip, "x"), cs.index(hip, "y"))
+    """The label of ``foot``'s leg (the foot's name where the walker lists no leg for it)."""
+    w = sim.model.walker
+    return w.leg(foot).label if w is not None and foot in w.feet else foot
 
 
 def walk(sim: Simulator, n_steps: int | None = 10, duration: float | None = None, record: bool = False,
          max_step_time: float = 5.0, on_step: Callable[[StepRecord], None] | None = None,
          on_sample: Callable[[Simulator], None] | None = None) -> WalkResult:
-    """Walk from ``sim.state`` until ``n_steps`` heel strikes, ``duration`` [s] or a fall."""
+    """Walk from ``sim.state`` until ``n_steps`` heel strikes, ``duration`` [s] or a fall
+    (:data:`~.falls.WALK_FALL_LIMITS`: the highest node below half a leg length)."""
     s0 = sim.state
     assert s0 is not None, "reset the simulator first"
-    leg_len = float(sim.model.meta.get("leg_length_m", 1.0))
-    fall_height = 0.5 * leg_len
+    fall = FallCheck(sim.model, sim.cs, WALK_FALL_LIMITS)
     steps: list[StepRecord] = []
     t_last = s0.t
     stance = next((f.name for f in sim.model.feet if f.name in s0.active), None)
@@ -170,15 +136,16 @@ def walk(sim: Simulator, n_steps: int | None = 10, duration: float | None = None
                     on_step(rec)
                 t_last, x_last, stance, knee_events = ev.t, ev.data["x"], ev.name, 0
         ev_seen = len(sim.events)
-        if hip_height(sim, sim.state) < fall_height:
-            fell, reason = True, "fell: the walker's highest point dropped below half a leg length"
+        why = fall.reason(sim.cs.positions(sim.state.z, sim.state.p))
+        if why is not None:
+            fell, reason = True, why
             break
         if sim.state.t - t_last > max_step_time:
             fell, reason = True, f"no heel strike within {max_step_time} s"
             break
     s = sim.state
     e = s.energy
-    mass = float(sum(getattr(el, "m", 0.0) for el in sim.model.elements))
+    mass = sim.model.total_mass
     return WalkResult(
         steps=steps, fell=fell, reason=reason, duration_s=s.t - s0.t,
         distance_m=(x_last - x_start), energy_balance_error_J=sim.energy_balance_error(s),
@@ -257,8 +224,9 @@ class PoincareMap:
     def __init__(self, sim: Simulator, period_steps: int | None = None, max_step_time: float = 5.0):
         self.sim = sim
         self.cs = sim.cs
-        legs = sim.model.meta.get("legs") or {}
-        self.symmetric = bool(sim.model.meta.get("symmetric", False))
+        w = sim.model.walker
+        legs = {leg.foot: list(leg.segments) for leg in w.legs} if w is not None else {}
+        self.symmetric = w.symmetric if w is not None else False
         self.period_steps = period_steps or (1 if self.symmetric else 2)
         self.max_step_time = max_step_time
         self._perm = self._leg_permutation(legs) if self.period_steps % 2 == 1 else None
@@ -267,7 +235,7 @@ class PoincareMap:
         """z index permutation and foot renaming that swap the two legs."""
         m = self.sim.model
         if len(legs) != 2:
-            raise GaitError(f"{m.name}: a one-step map needs meta.legs with two legs of matching elements")
+            raise GaitError(f"{m.name}: a one-step map needs walker.legs with two legs of matching elements")
         (la, ea), (lb, eb) = legs.items()
         node_map: dict[str, str] = {}
         for x, y in zip(ea, eb):
