@@ -486,7 +486,7 @@ class AmputeeWalkEnv(gym.Env):
         return self._obs()
 
     def __getstate__(self) -> dict[str, Any]:
-        st = {"kwargs": self._kwargs, "np_random": self.np_random if self._np_random is not None else None}
+        st = {"kwargs": self._kwargs, "np_random": self.np_random}
         if self.sim.state is not None:
             st["env_state"] = self.get_state()
         return st
@@ -494,7 +494,7 @@ class AmputeeWalkEnv(gym.Env):
     def __setstate__(self, st: dict[str, Any]) -> None:
         self.__init__(**st["kwargs"])
         if st.get("np_random") is not None:
-            self._np_random = st["np_random"]
+            self.np_random = st["np_random"]
         if "env_state" in st:
             self.set_state(st["env_state"])
 

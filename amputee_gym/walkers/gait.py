@@ -231,6 +231,11 @@ class PoincareMap:
         self.max_step_time = max_step_time
         self._perm = self._leg_permutation(legs) if self.period_steps % 2 == 1 else None
 
+    @property
+    def swaps_legs(self) -> bool:
+        """Whether the map is a one-step map that swaps the legs at each step."""
+        return self._perm is not None
+
     def _leg_permutation(self, legs: dict[str, list[str]]) -> tuple[np.ndarray, dict[str, str]]:
         """z index permutation and foot renaming that swap the two legs."""
         m = self.sim.model
@@ -370,7 +375,7 @@ def find_limit_cycle(sim: Simulator, start: State | None = None, tol: float = 1e
         if res.fell or not res.steps:
             raise GaitError(f"{sim.model.name}: the start state does not reach a heel strike ({res.reason})")
         start = pm.normalize(res.steps[-1].state)
-        if pm._perm is not None and pm.stance_of(start) != sim.model.initial_pins[0]:
+        if pm.swaps_legs and pm.stance_of(start) != sim.model.initial_pins[0]:
             start = pm.swap(start)
     ref = start
     res_norm = prev = np.inf
