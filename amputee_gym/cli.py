@@ -273,7 +273,7 @@ def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="amputee-gym", description=__doc__)
     ap.add_argument("--debug", action="store_true", help="show tracebacks of errors")
     sub = ap.add_subparsers(dest="command", required=True)
-    p = sub.add_parser("models", help="list the models shipped in configs/models/")
+    p = sub.add_parser("models", help="list the shipped models (amputee_gym/models/)")
     p.set_defaults(func=cmd_models)
 
     p = sub.add_parser("passive", help="the scripted passive gait (ballistic walk) of a walker")

@@ -68,7 +68,7 @@ def powered_gait_policy(profile: "HipProfile", name: str = "powered_gait") -> Po
     """A periodic powered gait's hip torque played open loop (no feedback): at each
     control step, ``profile``'s swing torque [N·m] at the control interval's midpoint,
     timed from the last heel strike, for the foot now in stance; damping nominal. The
-    profiles come from :mod:`amputee_gym.walkers.powered` (``configs/gaits/``)."""
+    profiles come from :mod:`amputee_gym.walkers.powered` (``amputee_gym/gaits/``)."""
     from .walkers.powered import swing_plus
 
     seen: dict = {"env": None}
@@ -154,7 +154,7 @@ def run_episode(env: AmputeeWalkEnv, policy: Policy, seed: int, max_steps: int =
         "cot_mech": env.episode.positive_work / (weight * d) if d > 1e-6 else float("nan"),
         "hydraulic_J": env.episode.hydraulic_work, "heel_strikes": len(strikes),
         # a swing foot below the ground that is not a heel strike: the simulator counts it
-        # and lets it pass (SPEC §7), so a gait can rely on it; per walking step
+        # and lets it pass (physics.md §6), so a gait can rely on it; per walking step
         "scuffs": env.sim.scuffs, "scuffs_per_step": env.sim.scuffs / max(len(strikes), 1),
         "step_time_asymmetry_pct": symmetry_index(mean(times["sound"]), mean(times["prosthetic"]))
         if times["sound"] and times["prosthetic"] else float("nan"),

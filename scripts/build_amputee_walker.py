@@ -1,7 +1,7 @@
-"""Write configs/models/amputee_walker.yaml: the default walker, from documented numbers.
+"""Write amputee_gym/models/amputee_walker.yaml: the default walker, from documented numbers.
 
 Body: M = 75 kg, H = 1.75 m. Segment parameters from D. A. Winter, *Biomechanics and
-Motor Control of Human Movement* (4th ed., 2009), Table 4.1 (SPEC §9):
+Motor Control of Human Movement* (4th ed., 2009), Table 4.1 (physics.md §7):
 
 | segment | mass | length | centre from proximal | radius of gyration about c |
 | thigh   | 0.100 M  | 0.245 H | 0.433 L | 0.323 L |
@@ -46,7 +46,7 @@ import math
 from pathlib import Path
 
 M, H = 75.0, 1.75
-OUT = Path(__file__).resolve().parents[1] / "configs" / "models" / "amputee_walker.yaml"
+OUT = Path(__file__).resolve().parents[1] / "amputee_gym" / "models" / "amputee_walker.yaml"
 
 
 def winter(frac_m: float, frac_l: float, frac_c: float, frac_k: float) -> dict[str, float]:
@@ -56,7 +56,7 @@ def winter(frac_m: float, frac_l: float, frac_c: float, frac_k: float) -> dict[s
 
 def f_link(f: float, u: float) -> tuple[float, float]:
     """(l, α in degrees) of an F link reaching (forward f, up u) in its carrier's frame:
-    r_t = r_p + l e(θ + α) with e(θ + α) = cos α e(θ) + sin α e(θ + 90°) (SPEC §2)."""
+    r_t = r_p + l e(θ + α) with e(θ + α) = cos α e(θ) + sin α e(θ + 90°) (physics.md §2)."""
     return math.hypot(f, u), math.degrees(math.atan2(-f, u))
 
 

@@ -3,14 +3,14 @@
     .venv/bin/python scripts/knee_spring_variant.py --k 8000 --out /tmp/amputee_walker_ks8000.yaml
     .venv/bin/python scripts/powered_gait.py --model /tmp/amputee_walker_ks8000.yaml --out runs/powered_gait_ks8000
 
-A departure from the source's model (SPEC): its sound knee has only a hinge and a
+A departure from the source's model (docs/physics.md): its sound knee has only a hinge and a
 penalty hyperextension stop. This adds an S element across the front of the sound
 knee, like the prosthesis's EBS spring: from 30 mm in front of and 30 mm above the
 thigh's distal node to 30 mm in front of and 60 mm below the shank's proximal node
 (45 mm ahead of the knee hinge), at its free length (90 mm) in full extension, so
 that flexing the knee stretches it. It tests the powered-gait search's finding that
 the sound knee binds the speed (issue 8's closing note). The file is written outside
-``configs/models/``, so the model list, the env and the tests are unchanged.
+``amputee_gym/models/``, so the model list, the env and the tests are unchanged.
 
 Measured (issue 8, seventh session): with k = 8000 N/m the fastest periodic hip-torque
 gaits are 5–7 % faster on 1.0–1.75° slopes, but slower from 0.25° down (the hip torque
@@ -68,7 +68,7 @@ def variant(yaml_text: str, k: float) -> str:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--k", type=float, required=True, help="spring stiffness [N/m] (the EBS spring's is 3000)")
-    ap.add_argument("--out", required=True, help="where to write the variant's YAML (not configs/models/)")
+    ap.add_argument("--out", required=True, help="where to write the variant's YAML (not amputee_gym/models/)")
     args = ap.parse_args(argv)
     if not (math.isfinite(args.k) and args.k > 0):
         ap.error(f"--k {args.k}: give a positive, finite stiffness in N/m")

@@ -1,4 +1,4 @@
-"""Unilateral constraints and foot contact (SPEC §6–7) against independent truth."""
+"""Unilateral constraints and foot contact (physics.md §5; physics.md §6) against independent truth."""
 
 import math
 

@@ -1,5 +1,5 @@
 """Each element type: constraint count, remaining DOF, a hand-placed configuration
-that satisfies h, and hand-computed energies (SPEC §2)."""
+that satisfies h, and hand-computed energies (physics.md §2)."""
 
 import math
 

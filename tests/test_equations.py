@@ -1,4 +1,4 @@
-"""The derived and compiled equations (SPEC §4)."""
+"""The derived and compiled equations (physics.md §3)."""
 
 import json
 import os
@@ -16,8 +16,8 @@ from amputee_gym.solver.start import consistent_accelerations
 
 
 def test_source_pendulum_matrices():
-    """M = m l², f = m g l sin θ, Ct = 0, Kt = m g l cos θ (the source's check, SPEC §4)."""
-    m, l, g = 1.0, 1.0, 9.81  # configs/models/pendulum.yaml: point-like bar, c at 1 m
+    """M = m l², f = m g l sin θ, Ct = 0, Kt = m g l cos θ (the source's check, physics.md §3)."""
+    m, l, g = 1.0, 1.0, 9.81  # amputee_gym/models/pendulum.yaml: point-like bar, c at 1 m
     s = derive(load_model("pendulum"), "reduced")
     assert len(s.z) == 1 and s.h.shape[0] == 0
     th = s.z[0]
@@ -111,7 +111,7 @@ def test_generator_version_is_part_of_the_cache_key(monkeypatch):
 @pytest.mark.parametrize("name", ["double_pendulum", "four_bar"])
 def test_reduced_and_full_agree_on_consistent_states(name):
     """The full form's consistent accelerations and residual at the reduced form's
-    consistent state, mapped to absolute coordinates, agree (SPEC §4)."""
+    consistent state, mapped to absolute coordinates, agree (physics.md §3)."""
     model = load_model(name)
     R = Simulator(model, formulation="reduced")
     F = Simulator(model, formulation="full")

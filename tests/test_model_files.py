@@ -35,7 +35,7 @@ def test_source_layout_gives_identical_equations():
 
 
 def _base():
-    return yaml.safe_load((ROOT / "configs" / "models" / "double_pendulum.yaml").read_text())
+    return yaml.safe_load((ROOT / "amputee_gym" / "models" / "double_pendulum.yaml").read_text())
 
 
 @pytest.mark.parametrize(
@@ -77,7 +77,7 @@ def test_slope_override_and_units():
 
 def test_singular_rotation_of_a_hinged_point_mass_is_removed():
     # a point mass joined to two bars only by hinges: its rotation has no inertia
-    # and no constraint (SPEC §2), so it leaves the system
+    # and no constraint (physics.md §2), so it leaves the system
     d = {
         "name": "hinged_mass",
         "elements": [
@@ -107,7 +107,7 @@ def test_massless_coordinate_with_a_potential_is_rejected():
 
 
 def test_knee_spring_variant_spans_the_knee_as_its_geometry_says(tmp_path):
-    """scripts/knee_spring_variant.py (an experiment, outside configs/models/): its
+    """scripts/knee_spring_variant.py (an experiment, outside amputee_gym/models/): its
     spring runs from 30 mm ahead of and 30 mm above the thigh's distal node to 30 mm
     ahead of and 60 mm below the shank's proximal node, and the sound knee's hinge is
     15 mm behind both nodes. Flexing the knee by φ turns the shank's mount about the

@@ -1,6 +1,6 @@
 """Powered periodic gaits (amputee_gym/walkers/powered.py) against physical laws.
 
-The committed gait (configs/gaits/, from scripts/powered_gait.py) is checked by
+The committed gait (amputee_gym/gaits/, from scripts/powered_gait.py) is checked by
 simulating its stride here, not by trusting the optimiser's report: it must return to
 its start state, and over a stride that returns, the actuator's net work plus what
 gravity gave on the way down the slope (m g L sin γ) must equal what the stride lost
@@ -22,7 +22,7 @@ from amputee_gym.env import AmputeeWalkEnv
 from amputee_gym.evaluation import powered_gait_policy
 from amputee_gym.walkers.powered import HipProfile, PeriodicGaitProblem, load_gait, powered_stride, swing_plus
 
-GAIT = Path(__file__).resolve().parents[1] / "configs" / "gaits" / "amputee_walker_powered.json"
+GAIT = Path(__file__).resolve().parents[1] / "amputee_gym" / "gaits" / "amputee_walker_powered.json"
 
 
 @pytest.fixture(scope="module")

@@ -19,7 +19,7 @@ from amputee_gym.model import ModelError, load_model, model_from_dict
 from amputee_gym.solver import Simulator
 
 ROOT = Path(__file__).resolve().parents[1]
-BASE = yaml.safe_load((ROOT / "configs" / "models" / "compass_gait.yaml").read_text())
+BASE = yaml.safe_load((ROOT / "amputee_gym" / "models" / "compass_gait.yaml").read_text())
 
 
 def _write(tmp_path, text, name="m.yaml"):
@@ -75,7 +75,7 @@ def test_cli_debug_shows_the_traceback(tmp_path):
 
 def test_placing_the_corrector_cannot_satisfy(tmp_path):
     # a four-bar whose coupler (4 m) is longer than the other three links together (2.2 m)
-    d = yaml.safe_load((ROOT / "configs" / "models" / "four_bar.yaml").read_text())
+    d = yaml.safe_load((ROOT / "amputee_gym" / "models" / "four_bar.yaml").read_text())
     d["elements"][2].update(la=2.0, lb=2.0)
     d["elements"][2]["J"] = 0.001
     m = model_from_dict(d, source="short_coupler.yaml")
@@ -199,7 +199,7 @@ def test_corrupt_cache_is_detected_rebuilt_and_warned(tmp_path, monkeypatch):
 def test_a_changed_model_never_loads_stale_code(tmp_path, monkeypatch):
     monkeypatch.setenv("AMPUTEE_GYM_CACHE", str(tmp_path))
     a = load_model("pendulum")
-    d = yaml.safe_load((ROOT / "configs" / "models" / "pendulum.yaml").read_text())
+    d = yaml.safe_load((ROOT / "amputee_gym" / "models" / "pendulum.yaml").read_text())
     d["elements"][0]["la"] = 0.5  # same name, different model
     b = model_from_dict(d)
     ca, cb = compile_model(a), compile_model(b)

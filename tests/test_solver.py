@@ -1,4 +1,4 @@
-"""The HHT-α Newton-Raphson solver against independent truth (SPEC §5, §8)."""
+"""The HHT-α Newton-Raphson solver against independent truth (physics.md §4, §8)."""
 
 import math
 

@@ -18,7 +18,7 @@ from amputee_gym.model import Leg, ModelError, Walker, load_model, shipped_model
 from amputee_gym.walkers.falls import ENV_FALL_LIMITS, WALK_FALL_LIMITS, FallCheck, FallLimits
 
 ROOT = Path(__file__).resolve().parents[1]
-MODELS = ROOT / "configs" / "models"
+MODELS = ROOT / "amputee_gym" / "models"
 
 #: per shipped walker: (foot, label, segments, thigh, shank) per leg, the leg length [m]
 #: from its references, and its torque actuators

@@ -6,7 +6,7 @@
 Baselines: ``passive`` (zero torque, nominal damping), ``best_fixed_damping`` (the
 best constant damping of a grid, chosen on the same seeds), ``pd_hip`` (a scripted PD
 hip swing), ``powered_gait`` (the periodic hip-torque gait of
-``configs/gaits/amputee_walker_powered.json``, or ``--gait FILE``, played open loop;
+``amputee_gym/gaits/amputee_walker_powered.json``, or ``--gait FILE``, played open loop;
 each episode starts from the gait's own section state with the env's reset noise, or
 with ``--gait-start env`` from the env's start, as every other controller does). A baseline runs in the env of ``--config`` (default: hip_level's env with
 the action mode it needs). Seeds are 1000, 1001, … for every controller.
@@ -42,7 +42,7 @@ from amputee_gym.walkers.powered import load_gait  # noqa: E402
 
 BASELINES = ("passive", "best_fixed_damping", "pd_hip", "powered_gait")
 #: the periodic powered gait the ``powered_gait`` baseline plays (scripts/powered_gait.py)
-POWERED_GAIT = Path(__file__).resolve().parents[1] / "configs" / "gaits" / "amputee_walker_powered.json"
+POWERED_GAIT = Path(__file__).resolve().parents[1] / "amputee_gym" / "gaits" / "amputee_walker_powered.json"
 SEED0 = 1000
 
 

@@ -1,7 +1,7 @@
 """C code generation and compilation of the symbolic equations.
 
-Why C through gcc and ctypes rather than numba or lambdify (measured for the notes
-of issue 2, see ``docs/kernels.md``): a cse'd C kernel for all six matrices is one
+Why C through gcc and ctypes rather than numba or lambdify (``docs/performance.md``):
+a cse'd C kernel for all six matrices is one
 call of a few µs from Python, its build is one gcc run, a warm start is a
 ``dlopen`` of a cached ``.so`` (milliseconds, where numba recompiles or reloads
 its own cache per function), and it needs no dependency beyond the C compiler that

@@ -1,6 +1,6 @@
 /* One HHT-alpha step with Newton-Raphson, compiled together with a model's kernels.
  *
- * The same algorithm as amputee_gym/solver/hht.py::hht_step (SPEC §5), moved to C
+ * The same algorithm as amputee_gym/solver/hht.py::hht_step (physics.md §4), moved to C
  * so that a step costs one Python call. NZ, NM and NP (coordinates, constraint
  * rows, runtime parameters) are #defined by the code generator before this file.
  *

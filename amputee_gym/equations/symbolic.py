@@ -1,4 +1,4 @@
-"""Symbolic derivation of the equations of motion (SPEC §4, source (4.10)).
+"""Symbolic derivation of the equations of motion (physics.md §3, source (4.10)).
 
     M q̈ + f(q, q̇, t) + Bᵀ λ = 0,   h(q) = 0
     M  = ∂²T/∂q̇²
@@ -17,8 +17,8 @@ In the reduced form the Lagrange terms are computed through φ: with constant
 diagonal absolute masses m_k, ``T = ½ żᵀ Φᵀ m Φ ż`` (Φ = ∂φ/∂z), so
 ``M = Φᵀ m Φ`` and ``[∂/∂z(∂T/∂ż)] ż − ∂T/∂z = Φᵀ m Φ̇ ż``. This is the identity
 the Lagrange formula reduces to for such a T; it avoids differentiating a large T
-three times. ``Km = ∂(M z̈)/∂z`` is returned apart from Kt so that the Newton
-matrix can weight it by 1/(1+α) (SPEC §5).
+three times. ``Km = ∂(M z̈)/∂z`` is returned apart from Kt: the Newton matrix adds
+β h² (Kt + Km), while the residual weights the inertia α-wise (``solver/hht.py``).
 """
 
 from __future__ import annotations
@@ -153,7 +153,7 @@ def derive(model: Model, formulation: str = "reduced", progress: Callable[[str],
     if sp.expand(T - T_diag) != 0:
         raise ModelError(f"{model.source}: the kinetic energy is not diagonal in the absolute velocities")
 
-    # ---- singular coordinates: no inertia and no constraint (SPEC §2) ---------------
+    # ---- singular coordinates: no inertia and no constraint (physics.md §2) ---------------
     constrained = set()
     for _, _, h in perm:
         constrained |= h.free_symbols

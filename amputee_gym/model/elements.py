@@ -1,4 +1,4 @@
-"""The element library of SPEC §2 (source §4.1).
+"""The element library of physics.md §2 (source §4.1).
 
 Each element type owns its constraints ``h``, kinetic energy ``T``, potential ``V``
 and Rayleigh dissipation ``D``, written in absolute node coordinates
@@ -8,7 +8,7 @@ sums what these classes return.
 Units: lengths in m, masses in kg, inertias in kg·m², stiffness in N/m, linear
 damping in N·s/m, hinge friction in N·m·s/rad, angles in rad inside the code.
 
-Geometry (SPEC §1): ``e(θ) = (−sin θ, cos θ)``; a rigid body with centre ``c`` has
+Geometry (physics.md §1): ``e(θ) = (−sin θ, cos θ)``; a rigid body with centre ``c`` has
 ``r_a = r_c + l_a e(θ_c)`` and ``r_b = r_c − l_b e(θ_c)``.
 
 Each class also carries its own hooks, so that the rest of the package never asks
@@ -85,12 +85,12 @@ class Coordinates:
 
 
 def e(theta: Any) -> sp.Matrix:
-    """Unit vector at angle θ from +Y, anticlockwise (SPEC §1)."""
+    """Unit vector at angle θ from +Y, anticlockwise (physics.md §1)."""
     return sp.Matrix([-sp.sin(theta), sp.cos(theta)])
 
 
 def _gravity_potential(C: Coordinates, m: float, node: str) -> sp.Expr:
-    """V = −m g⃗·r (SPEC §1; the gravity part of the source's (4.5))."""
+    """V = −m g⃗·r (physics.md §1; the gravity part of the source's (4.5))."""
     r = C.r(node)
     return -m * (C.gx * r[0] + C.gy * r[1])
 
@@ -102,7 +102,7 @@ def _rigid_kinetic(C: Coordinates, m: float, J: float, node: str) -> sp.Expr:
 
 
 def e_num(theta: float) -> np.ndarray:
-    """Unit vector at angle θ [rad] from +Y, anticlockwise, as numbers (SPEC §1)."""
+    """Unit vector at angle θ [rad] from +Y, anticlockwise, as numbers (physics.md §1)."""
     return np.array([-math.sin(theta), math.cos(theta)])
 
 
@@ -164,7 +164,7 @@ class Element:
     DRAW_HEAVY: ClassVar[bool] = False
     #: whether placing-chain entries place it (otherwise :meth:`propagate` does)
     CHAIN_PLACED: ClassVar[bool] = False
-    #: the source layout (SPEC §3): the element's type code in ``elem`` (None: the
+    #: the source layout (docs/model_format.md, the source layout): the element's type code in ``elem`` (None: the
     #: letter only), and its named fields -> source columns (``mat``: m J c k L0 c2;
     #: ``lon``: la lb; ``atta``: alpha_deg)
     SOURCE_CODE: ClassVar[int | None] = None
@@ -581,7 +581,7 @@ class _VariableLength(FreeRigidBody):
 
     The source (4.5) drops R's fourth constraint, which is only right for a vertical
     spring. Here b's two position equations become one axial-slider equation
-    ``(x_b − x_c) cos θ_c + (y_b − y_c) sin θ_c = 0`` (SPEC §2): five constraints.
+    ``(x_b − x_c) cos θ_c + (y_b − y_c) sin θ_c = 0`` (physics.md §2): five constraints.
     ``lb`` is unused (the length varies).
     """
 
@@ -670,7 +670,7 @@ class Spring(_VariableLength):
 @dataclass
 class Damper(_VariableLength):
     """D, damper: mass as R, ``c`` [N·s/m]. D = ½ c L̇² (the source's (4.6), taken
-    along the damper's axis, SPEC §2)."""
+    along the damper's axis, physics.md §2)."""
 
     c: float = 0.0
     TYPE: ClassVar[str] = "D"
@@ -773,7 +773,7 @@ class Hinge(Element):
 
 @dataclass
 class UnilateralConstraint:
-    """A unilateral constraint H = Σ coeff·coordinate + offset (SPEC §6).
+    """A unilateral constraint H = Σ coeff·coordinate + offset (physics.md §5).
 
     ``violated_when`` is ``"negative"`` (H < 0 is violated) or ``"positive"``.
     ``method`` is ``"penalty"`` (K [N/m or N·m/rad], C [N·s/m or N·m·s/rad]) or

@@ -1,7 +1,7 @@
 """Model files: the named YAML format, and the source program's numbered layout.
 
 The named format is documented in ``docs/model_format.md``. The numbered layout
-(SPEC §3: ``elem, mat, lon, atta, fix, fixin, con_perm, con_temp, force_nc, ref,
+(docs/model_format.md, the source layout: ``elem, mat, lon, atta, fix, fixin, con_perm, con_temp, force_nc, ref,
 position, slope``) is read by :func:`model_from_source_layout`.
 """
 
@@ -27,13 +27,13 @@ from .elements import (
 from .model import Model, ModelError, PlaceStep, Placing
 from .walker import WALKER_FIELDS, Walker, default_hip_node, make_leg
 
-MODELS_DIR = Path(__file__).resolve().parents[2] / "configs" / "models"
+MODELS_DIR = Path(__file__).resolve().parents[1] / "models"
 
 _ANGLE_KEYS = {"alpha_deg": "alpha"}
 
 
 def shipped_models() -> dict[str, Path]:
-    """Model name -> path of the model files shipped in ``configs/models/``."""
+    """Model name -> path of the model files shipped in ``amputee_gym/models/`` (package data)."""
     return {p.stem: p for p in sorted(MODELS_DIR.glob("*.yaml"))}
 
 
@@ -425,7 +425,7 @@ def model_from_dict(data: dict, source: str = "<memory>") -> Model:
 
 
 # ------------------------------------------------------------------------------------
-# the source program's numbered layout (SPEC §3)
+# the source program's numbered layout (docs/model_format.md, the source layout)
 # ------------------------------------------------------------------------------------
 _DOF = {1: "x", 2: "y", 3: "theta"}
 

@@ -158,7 +158,7 @@ class Model:
         return next(a for a in self.actuators if a.name == w.torque_actuators[0])
 
     def gravity_vector(self, slope: float | None = None) -> tuple[float, float]:
-        """g⃗ = g (sin γ, −cos γ) [m/s²] (SPEC §1), γ the slope [rad]."""
+        """g⃗ = g (sin γ, −cos γ) [m/s²] (physics.md §1), γ the slope [rad]."""
         s = self.slope if slope is None else slope
         return (self.gravity * math.sin(s), -self.gravity * math.cos(s))
 

@@ -1,4 +1,4 @@
-"""HHT-α with Newton-Raphson for the index-3 constrained equations (SPEC §5).
+"""HHT-α with Newton-Raphson for the index-3 constrained equations (physics.md §4).
 
 Newmark updates::
 
@@ -17,7 +17,7 @@ above makes the scheme only first order for α ≠ 0 (measured: the energy error
 reduced four-bar halves when h halves), because ``q̈_{n+1}`` then approximates the
 acceleration at ``t_{n+1+α}`` while M is taken at ``t_{n+1}``. The inertia is therefore
 weighted like the forces: ``M q̈`` becomes ``[M_{n+1} − α/(1+α) M_n] q̈_{n+1}``, which
-equals ``M q̈/(1+α)`` exactly when M is constant (the full formulation, and SPEC §5),
+equals ``M q̈/(1+α)`` exactly when M is constant (the full formulation, and physics.md §4),
 and the Newton block becomes ``M_{n+1} − α/(1+α) M_n + γ h Ct + β h² (Kt + ∂(M q̈)/∂q)``.
 """
 

@@ -1,7 +1,7 @@
 """Consistent initial conditions: the corrector, velocity projection, q̈₀ and λ₀.
 
 The source's corrector projects the placed positions onto h(q) = 0; this project
-also projects the velocities onto B q̇ = 0 (SPEC §5, "Start").
+also projects the velocities onto B q̇ = 0 (physics.md §4, "Start").
 """
 
 from __future__ import annotations
@@ -95,7 +95,7 @@ def consistent_accelerations(cs: CompiledSystem, z: np.ndarray, zd: np.ndarray, 
 
 def plastic_impact(cs: CompiledSystem, z: np.ndarray, zd_minus: np.ndarray, p: np.ndarray,
                    rows: np.ndarray, extra_B: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Perfectly plastic impact over the active rows (SPEC §7):
+    """Perfectly plastic impact over the active rows (physics.md §6):
     ``[M Bᵀ; B 0][q̇⁺; Λ] = [M q̇⁻; 0]``. ``extra_B`` adds velocity rows that hold
     during the impact only (engaged penalty stops). Returns (q̇⁺, Λ [N·s])."""
     n = cs.n

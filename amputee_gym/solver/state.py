@@ -11,7 +11,7 @@ import numpy as np
 
 @dataclass
 class EnergyLedger:
-    """Running energy bookkeeping [J] (SPEC §5)."""
+    """Running energy bookkeeping [J] (physics.md §4)."""
 
     E0: float = 0.0  # T + V at the start
     dissipated: float = 0.0  # ∫ q̇ᵀ (∂D/∂q̇)ᵀ dt, dampers, friction, penalty dampers

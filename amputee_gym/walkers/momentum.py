@@ -11,7 +11,7 @@ through the configuration (where it moves the legs' mass, and so the centre of m
 relative to the foot); it cannot add angular momentum of its own. At a heel strike the
 impulse passes through the new contact point, so H about that point is kept through the
 impact. These are the budget of a walking step (used in the issue-8 note), and an
-independent check of the simulator (tests/test_walkers.py).
+independent check of the simulator (tests/test_momentum.py).
 
 Sign: z out of the page, counter-clockwise positive. The walkers walk in +x, so a
 walker rotating forward about its stance foot has H_C < 0.

@@ -26,7 +26,7 @@ output's derivative by forward differences from one set of strides:
   that strikes on a flexed knee is a different, discontinuous branch of the map);
   the swing foot clears the ground by at least ``clearance_m`` (3 mm) from a quarter
   of the step until 20 ms before the strike: no scuffing, which the simulator counts
-  but lets pass (SPEC §7), so the gait does not rely on a foot passing through the
+  but lets pass (physics.md §6), so the gait does not rely on a foot passing through the
   ground; the env's fall criteria (:class:`~amputee_gym.env.AmputeeWalkEnv` ends an
   episode on them), so that a gait found here is one the env lets walk: each knee
   flexed at most ``max_knee_flexion`` (100°), no node but a foot below the ground,

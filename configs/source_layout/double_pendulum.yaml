@@ -1,5 +1,5 @@
-# The double pendulum of configs/models/double_pendulum.yaml, written in the source
-# program's numbered layout (SPEC §3). Load it with `amputee_gym.model.load_model(path)`.
+# The double pendulum of amputee_gym/models/double_pendulum.yaml, written in the source
+# program's numbered layout (docs/model_format.md, the source layout). Load it with `amputee_gym.model.load_model(path)`.
 format: source
 name: double_pendulum_source
 nb_node: 6

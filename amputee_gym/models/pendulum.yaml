@@ -1,5 +1,5 @@
 name: pendulum
-description: The source's test model (SPEC §4) - a 1 kg point mass 1 m from a fixed pivot (a bar with J = 0).
+description: The source's test model (physics.md §3) - a 1 kg point mass 1 m from a fixed pivot (a bar with J = 0).
 references: Source chapter 4, §4.2 (M = m l^2, f = m g l sin θ).
 # Bar of mass m = 1 kg, length 2 m: pivot a, centre c at 1 m, tip b.
 nodes: [a, c, b]

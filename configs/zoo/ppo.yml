@@ -1,0 +1,22 @@
+# rl-zoo3 hyperparameters for AmputeeWalk-v0: prosthesis damping on a 2.5 degree slope
+# (the damping_slope task of configs/train/, at the control rate). Use with
+#   python -m rl_zoo3.train --algo ppo --env AmputeeWalk-v0 --gym-packages amputee_gym \
+#       --conf-file configs/zoo/ppo.yml
+AmputeeWalk-v0:
+  env_kwargs:
+    action_mode: damping
+    slope_deg: 2.5
+    reward_weights: {forward: 0.2, energy: 0.0, alive: 1.0}
+  n_envs: 4
+  n_timesteps: 200000
+  policy: MlpPolicy
+  normalize: {norm_obs: true, norm_reward: true, gamma: 0.98}
+  n_steps: 256
+  batch_size: 128
+  n_epochs: 10
+  gamma: 0.98
+  gae_lambda: 0.95
+  learning_rate: 3.0e-4
+  clip_range: 0.2
+  ent_coef: 0.0
+  policy_kwargs: {net_arch: [64, 64], log_std_init: -0.5}

@@ -1,0 +1,59 @@
+"""What a user installs: a wheel with its models and gaits, and rl-zoo3's commands.
+
+Both build or train for real, so they are in the slow tier.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+pytestmark = pytest.mark.slow
+
+
+def test_a_wheel_carries_the_models_and_walks_from_outside_the_repo(tmp_path):
+    dist = tmp_path / "dist"
+    subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "--no-build-isolation", "-w", str(dist),
+                    str(ROOT)], check=True, capture_output=True)
+    (wheel,) = dist.glob("amputee_gym-*.whl")
+    names = set(zipfile.ZipFile(wheel).namelist())
+    shipped = {p.name for p in (ROOT / "amputee_gym" / "models").glob("*.yaml")}
+    assert {f"amputee_gym/models/{n}" for n in shipped} <= names
+    assert "amputee_gym/gaits/amputee_walker_powered.json" in names
+    assert "amputee_gym/equations/hht_step.c" in names
+    venv = tmp_path / "venv"
+    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
+    py = venv / "bin" / "python"
+    subprocess.run([str(py), "-m", "pip", "install", "-q", "-c", str(ROOT / "constraints.txt"), str(wheel)],
+                   check=True, capture_output=True)
+    away = tmp_path / "elsewhere"
+    away.mkdir()
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
+    env["AMPUTEE_GYM_CACHE"] = str(tmp_path / "cache")
+    out = subprocess.run([str(venv / "bin" / "amputee-gym"), "passive", "compass_gait", "--steps", "3", "--json", "-"],
+                         cwd=away, env=env, capture_output=True, text=True, check=True)
+    d = json.loads(out.stdout)
+    assert d["model"] == "compass_gait" and d["n_steps"] == 3 and not d["fell"]
+    where = subprocess.run([str(py), "-c", "import amputee_gym; print(amputee_gym.__file__)"], cwd=away, env=env,
+                           capture_output=True, text=True, check=True).stdout
+    assert str(venv) in where  # the installed package, not the source tree
+
+
+def test_rl_zoo3_trains_and_enjoys_the_env(tmp_path):
+    conf = ROOT / "configs" / "zoo" / "ppo.yml"
+    common = ["--algo", "ppo", "--env", "AmputeeWalk-v0", "--gym-packages", "amputee_gym", "-f", str(tmp_path / "logs")]
+    env = dict(os.environ, AMPUTEE_GYM_QUIET="1")
+    subprocess.run([sys.executable, "-m", "rl_zoo3.train", *common, "--conf-file", str(conf), "-n", "2048",
+                    "--eval-freq", "-1", "--seed", "0"], cwd=tmp_path, env=env, check=True, capture_output=True)
+    run = tmp_path / "logs" / "ppo" / "AmputeeWalk-v0_1"
+    assert (run / "AmputeeWalk-v0.zip").exists() and (run / "AmputeeWalk-v0" / "vecnormalize.pkl").exists()
+    out = subprocess.run([sys.executable, "-m", "rl_zoo3.enjoy", *common, "--no-render", "-n", "200"],
+                         cwd=tmp_path, env=env, check=True, capture_output=True, text=True)
+    assert "Loading running average" in out.stdout
