@@ -311,6 +311,9 @@ def main(argv: list[str] | None = None) -> int:
         args.steps = 20
     try:
         return args.func(args)
+    except BrokenPipeError:  # the reader of our output went away (`| head`): stop quietly
+        sys.stderr.close()
+        return 0
     except ModelError as exc:
         if args.debug:
             raise

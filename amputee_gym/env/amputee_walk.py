@@ -62,8 +62,8 @@ class AmputeeWalkEnv(gym.Env):
     r"""A passive-dynamic amputee walker on a slope, with hip torque and/or the
     prosthesis's hydraulic damping as actions.
 
-    The walker (``amputee_gym/models/amputee_walker.yaml``) is a trunkless 75 kg, 1.75 m
-    model: a sound leg with a knee stop, and a transfemoral prosthesis with a four-bar
+    The walker (``amputee_gym/models/amputee_walker.yaml``) is a trunkless 1.75 m
+    model from a 75 kg person's segment table (70.1 kg with the prosthesis): a sound leg with a knee stop, and a transfemoral prosthesis with a four-bar
     knee, the Otto Bock hydraulic element O and the EBS spring. With no action it
     walks passively down its slope on a stable stride cycle; the agent's job is to
     walk farther, faster, or more cheaply than that.
