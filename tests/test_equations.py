@@ -83,6 +83,7 @@ def _largest_model():
     return max(shipped_models(), key=lambda n: len(load_model(n).nodes))
 
 
+@pytest.mark.slow
 def test_second_process_loads_the_largest_model_from_cache(tmp_path):
     name = _largest_model()
     env = dict(os.environ, AMPUTEE_GYM_CACHE=str(tmp_path), AMPUTEE_GYM_QUIET="1")

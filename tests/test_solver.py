@@ -71,6 +71,7 @@ def _slow_period_double_pendulum():
     return 2 * math.pi / math.sqrt(w2.min())
 
 
+@pytest.mark.slow
 def test_double_pendulum_energy_drift_with_alpha_zero():
     sim = Simulator(load_model("double_pendulum"), Settings(dt=1e-3, alpha=0.0))
     s = sim.reset()

@@ -20,6 +20,7 @@ def _make(rank):
     return fn
 
 
+@pytest.mark.slow
 def test_same_trajectories_as_dummy_vec_env_with_auto_reset_and_attributes():
     fns = [_make(i) for i in range(5)]
     grouped = GroupedSubprocVecEnv(fns, envs_per_worker=2)  # workers of 2, 2 and 1 envs
@@ -83,6 +84,7 @@ def test_bad_arguments_name_the_fault():
 
 
 @pytest.mark.skipif(not hasattr(os, "sched_setaffinity"), reason="CPU affinity is Linux-only")
+@pytest.mark.slow
 def test_pinned_workers_run_on_one_cpu_each_and_step():
     cpus = sorted(os.sched_getaffinity(0))
     venv = GroupedSubprocVecEnv([_make(i) for i in range(4)], envs_per_worker=2, pin_workers=True)

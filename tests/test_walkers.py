@@ -55,6 +55,7 @@ def test_kneed_walker_cycle_is_stable(tmp_path):
     assert st["thigh_right"]["rate_rad_s"] == pytest.approx(-1.1014, rel=0.02)
 
 
+@pytest.mark.slow
 def test_compass_gait_sweep_finds_the_period_doubling(tmp_path):
     out, png = tmp_path / "sweep.json", tmp_path / "sweep.png"
     assert main(["limit-cycle", "compass_gait", "--sweep", "3:5.5:6", "--json", str(out), "--png", str(png)]) == 0
