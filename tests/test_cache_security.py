@@ -73,6 +73,19 @@ def _genuine_meta(model) -> dict:
     return json.loads((cs.info.path / "meta.json").read_text())
 
 
+@pytest.fixture
+def planted(cache, plant):
+    """A model whose cache entry is a planted library with a matching meta.json:
+    (model, entry, marker)."""
+    so, marker = plant
+    model = model_from_dict(_pendulum_dict(), source="m.yaml")
+    meta = _genuine_meta(model)
+    entry = cache / f"reduced-{cache_key(model, 'reduced')}"
+    shutil.rmtree(entry)
+    _plant_entry(entry, so, meta)
+    return model, entry, marker
+
+
 def test_a_model_name_cannot_steer_the_cache_path(cache, tmp_path):
     # the tester's example: a name that walks out of the cache directory
     for bad in ("/../../../tmp/escape_demo", "../escape", "a\x00b", "x" * 101, ".hidden"):
@@ -119,13 +132,8 @@ def test_a_planted_library_file_behind_a_link_is_never_loaded(cache, plant):
     assert not marker.exists()
 
 
-def test_an_entry_others_can_write_is_never_loaded(cache, plant):
-    so, marker = plant
-    model = model_from_dict(_pendulum_dict(), source="m.yaml")
-    meta = _genuine_meta(model)
-    entry = cache / f"reduced-{cache_key(model, 'reduced')}"
-    shutil.rmtree(entry)
-    _plant_entry(entry, so, meta)
+def test_an_entry_others_can_write_is_never_loaded(planted):
+    model, entry, marker = planted
     os.chmod(entry, 0o777)
     with pytest.warns(RuntimeWarning, match="not loaded"):
         compile_model(model)
@@ -133,13 +141,8 @@ def test_an_entry_others_can_write_is_never_loaded(cache, plant):
 
 
 @pytest.mark.skipif(not hasattr(os, "geteuid") or os.geteuid() != 0, reason="chown to another user needs root")
-def test_an_entry_owned_by_another_user_is_never_loaded(cache, plant):
-    so, marker = plant
-    model = model_from_dict(_pendulum_dict(), source="m.yaml")
-    meta = _genuine_meta(model)
-    entry = cache / f"reduced-{cache_key(model, 'reduced')}"
-    shutil.rmtree(entry)
-    _plant_entry(entry, so, meta)
+def test_an_entry_owned_by_another_user_is_never_loaded(planted):
+    model, entry, marker = planted
     for p in (entry, entry / "kernels.so", entry / "meta.json"):
         os.chown(p, 65534, 65534)
     with pytest.warns(RuntimeWarning, match="not loaded"):
@@ -147,13 +150,8 @@ def test_an_entry_owned_by_another_user_is_never_loaded(cache, plant):
     assert not marker.exists()
 
 
-def test_a_cache_others_can_write_or_own_is_refused(cache, plant):
-    so, marker = plant
-    model = model_from_dict(_pendulum_dict(), source="m.yaml")
-    meta = _genuine_meta(model)
-    entry = cache / f"reduced-{cache_key(model, 'reduced')}"
-    shutil.rmtree(entry)
-    _plant_entry(entry, so, meta)
+def test_a_cache_others_can_write_or_own_is_refused(planted, cache):
+    model, entry, marker = planted
     os.chmod(cache, 0o777)
     with pytest.raises(CacheError, match="writable by group or others"):
         compile_model(model)
