@@ -278,7 +278,7 @@ def test_step_length_term_pays_the_square_of_the_geometric_step_length():
         expected.append(e)
     assert sum(1 for e in expected if e > 0) >= 2  # at least two heel strikes seen
     np.testing.assert_allclose(paid, expected, rtol=1e-9, atol=1e-12)
-    # the passive gait's steps, 0.470-0.486 m (issue 5), so each payment is w L^2 of those
+    # the passive gait's steps are 0.470-0.486 m (docs/results.md), so each payment is w L^2 of those
     assert all(w * 0.46 ** 2 < e < w * 0.50 ** 2 for e in expected if e > 0)
     with pytest.raises(ValueError, match=r"reward_weights\['step_length'\] = -1.0"):
         AmputeeWalkEnv(reward_weights={"step_length": -1.0})
