@@ -6,6 +6,8 @@ still follows what the parent's main module imports, which the forkserver preloa
 from __future__ import annotations
 
 import os
+import pickle
+import traceback
 from typing import Any, Sequence
 
 import cloudpickle
@@ -118,13 +120,42 @@ def _is_wrapped(env: gym.Env, cls: type) -> bool:
     return False
 
 
+class WorkerFailure:
+    """A worker's answer when its environments could not be built: the exception (None
+    where it does not pickle) and its text with the worker's traceback."""
+
+    def __init__(self, error: BaseException):
+        self.text = "".join(traceback.format_exception(error)).rstrip()
+        try:
+            self.error: BaseException | None = pickle.loads(pickle.dumps(error))
+        except Exception:  # an exception that does not survive pickling: its text is sent
+            self.error = None
+
+    def exception(self) -> BaseException:
+        """The exception to raise in the parent, with the worker's traceback as a note."""
+        err = self.error if self.error is not None else RuntimeError(self.text.splitlines()[-1])
+        err.add_note(f"raised in a GroupedSubprocVecEnv worker:\n{self.text}")
+        return err
+
+
 def worker(remote, parent_remote, fns, cpu: int | None = None) -> None:
     """Serve one group of environments; ``fns.var`` holds their constructors. With
-    ``cpu`` the process is pinned to that CPU (Linux ``sched_setaffinity``)."""
+    ``cpu`` the process is pinned to that CPU (Linux ``sched_setaffinity``). Where a
+    constructor raises, the first request is answered with a :class:`WorkerFailure`
+    and the worker ends."""
     parent_remote.close()
     if cpu is not None:
         os.sched_setaffinity(0, {cpu})
-    envs = [fn() for fn in fns.var]
+    try:
+        envs = [fn() for fn in fns.var]
+    except Exception as e:
+        try:
+            remote.recv()
+            remote.send(WorkerFailure(e))
+        except (EOFError, OSError):  # the parent is gone
+            pass
+        remote.close()
+        return
     reset_infos: list[dict] = [{} for _ in envs]
     while True:
         try:

@@ -25,8 +25,12 @@ import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
-from ._vec_worker import PickledFns, combine_obs, join_info_arrays, unpack
+from ._vec_worker import PickledFns, WorkerFailure, combine_obs, join_info_arrays, unpack
 from ._vec_worker import worker as _worker
+
+
+class WorkerGone(EOFError):
+    """A worker process has ended (killed, or crashed) while the vec env talks to it."""
 
 
 class GroupedSubprocVecEnv(VecEnv):
@@ -40,7 +44,15 @@ class GroupedSubprocVecEnv(VecEnv):
     only; round robin when there are more workers than CPUs). Measured on 2 cores with
     2 workers: 5.4-5.5k → 5.7-5.9k env steps/s, the scheduler no longer moving workers
     between cores at every step. Off by default: two jobs that each pin their workers
-    share the same first CPUs."""
+    share the same first CPUs.
+
+    An environment constructor that raises in a worker raises here, from the
+    constructor, with the worker's traceback as a note. :meth:`close` stops workers that
+    are gone already (killed, or crashed) without an error, and kills any that do not
+    stop within ``close_timeout`` seconds."""
+
+    #: seconds :meth:`close` waits for a worker to end before it kills it
+    close_timeout = 10.0
 
     def __init__(self, env_fns: list[Callable[[], gym.Env]], envs_per_worker: int = 1,
                  start_method: str | None = None, pin_workers: bool = False):
@@ -73,21 +85,52 @@ class GroupedSubprocVecEnv(VecEnv):
             proc.start()
             self.processes.append(proc)
             work_remote.close()
-        self.remotes[0].send(("get_spaces", None))
-        observation_space, action_space = self.remotes[0].recv()
+        for w in range(len(self.remotes)):  # every worker answers, so that one whose envs failed is seen now
+            self._send(w, ("get_spaces", None))
+        answers = []
+        for w in range(len(self.remotes)):
+            try:
+                answers.append(self._recv(w))
+            except EOFError:
+                self.close()
+                raise
+        failed = [a for a in answers if isinstance(a, WorkerFailure)]
+        if failed:
+            self.close()
+            raise failed[0].exception()
+        observation_space, action_space = answers[0]
         super().__init__(len(env_fns), observation_space, action_space)
+
+    def _gone(self, w: int) -> WorkerGone:
+        proc = self.processes[w]
+        proc.join(timeout=1.0)
+        return WorkerGone(f"GroupedSubprocVecEnv worker {w} (pid {proc.pid}) is gone (exit code {proc.exitcode})")
+
+    def _recv(self, w: int) -> Any:
+        """Worker ``w``'s answer; WorkerGone where the worker has ended."""
+        try:
+            return self.remotes[w].recv()
+        except (EOFError, ConnectionError) as e:
+            raise self._gone(w) from e
+
+    def _send(self, w: int, message: tuple) -> None:
+        """Send worker ``w`` a command; WorkerGone where the worker has ended."""
+        try:
+            self.remotes[w].send(message)
+        except (EOFError, ConnectionError) as e:
+            raise self._gone(w) from e
 
     @property
     def n_workers(self) -> int:
         return len(self.remotes)
 
     def step_async(self, actions: np.ndarray) -> None:
-        for remote, (lo, hi) in zip(self.remotes, self._slices):
-            remote.send(("step", actions[lo:hi]))
+        for w, (lo, hi) in enumerate(self._slices):
+            self._send(w, ("step", actions[lo:hi]))
         self.waiting = True
 
     def step_wait(self):
-        parts = [remote.recv() for remote in self.remotes]
+        parts = [self._recv(w) for w in range(len(self.remotes))]
         self.waiting = False
         obs, rews, dones, infos, stacked, reset_infos = zip(*parts)
         self.reset_infos = [r for group in reset_infos for r in group]
@@ -96,24 +139,31 @@ class GroupedSubprocVecEnv(VecEnv):
                 [i for group, arrays in zip(infos, stacked) for i in join_info_arrays(group, unpack(arrays))])
 
     def reset(self):
-        for remote, (lo, hi) in zip(self.remotes, self._slices):
-            remote.send(("reset", [(self._seeds[i], self._options[i]) for i in range(lo, hi)]))
-        results = [r for remote in self.remotes for r in remote.recv()]
+        for w, (lo, hi) in enumerate(self._slices):
+            self._send(w, ("reset", [(self._seeds[i], self._options[i]) for i in range(lo, hi)]))
+        results = [r for w in range(len(self.remotes)) for r in self._recv(w)]
         obs, self.reset_infos = zip(*results)
         self._reset_seeds()
         self._reset_options()
         return combine_obs(obs, self.observation_space)
 
     def close(self) -> None:
+        """Stop the workers; those gone already are passed over."""
         if self.closed:
             return
-        if self.waiting:
-            for remote in self.remotes:
-                remote.recv()
         for remote in self.remotes:
-            remote.send(("close", None))
+            try:
+                if self.waiting:
+                    remote.recv()
+                remote.send(("close", None))
+            except (EOFError, OSError):  # the worker is gone: nothing to send it
+                pass
+        self.waiting = False
         for proc in self.processes:
-            proc.join()
+            proc.join(timeout=self.close_timeout)
+            if proc.is_alive():
+                proc.kill()
+                proc.join()
         for remote in self.remotes:
             remote.close()
         self.closed = True
@@ -131,10 +181,10 @@ class GroupedSubprocVecEnv(VecEnv):
     def _ask(self, cmd: str, indices: VecEnvIndices, *extra) -> list[Any]:
         plan = self._by_worker(indices)
         for w, loc, _ in plan:
-            self.remotes[w].send((cmd, (loc, *extra)))
+            self._send(w, (cmd, (loc, *extra)))
         out: dict[int, Any] = {}
         for w, _, glob in plan:
-            res = self.remotes[w].recv()
+            res = self._recv(w)
             if isinstance(res, Exception):
                 raise res
             out.update(zip(glob, res))
@@ -144,16 +194,16 @@ class GroupedSubprocVecEnv(VecEnv):
         return self._ask("get_attr", indices, attr_name)
 
     def has_attr(self, attr_name: str) -> bool:
-        for remote in self.remotes:
-            remote.send(("has_attr", attr_name))
-        return all([remote.recv() for remote in self.remotes])
+        for w in range(len(self.remotes)):
+            self._send(w, ("has_attr", attr_name))
+        return all([self._recv(w) for w in range(len(self.remotes))])
 
     def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
         plan = self._by_worker(indices)
         for w, loc, _ in plan:
-            self.remotes[w].send(("set_attr", (loc, attr_name, value)))
+            self._send(w, ("set_attr", (loc, attr_name, value)))
         for w, _, _ in plan:
-            self.remotes[w].recv()
+            self._recv(w)
 
     def env_method(self, method_name: str, *method_args, indices: VecEnvIndices = None, **method_kwargs) -> list[Any]:
         return self._ask("env_method", indices, method_name, method_args, method_kwargs)
@@ -162,6 +212,6 @@ class GroupedSubprocVecEnv(VecEnv):
         return self._ask("is_wrapped", indices, wrapper_class)
 
     def get_images(self) -> Sequence[np.ndarray | None]:
-        for remote in self.remotes:
-            remote.send(("render", None))
-        return [img for remote in self.remotes for img in remote.recv()]
+        for w in range(len(self.remotes)):
+            self._send(w, ("render", None))
+        return [img for w in range(len(self.remotes)) for img in self._recv(w)]
