@@ -27,7 +27,6 @@ os.environ.setdefault("AMPUTEE_GYM_QUIET", "1")
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import numpy as np  # noqa: E402
-import yaml  # noqa: E402
 
 from amputee_gym.env import AmputeeWalkEnv  # noqa: E402
 from amputee_gym.evaluation import (  # noqa: E402
@@ -46,10 +45,23 @@ POWERED_GAIT = Path(__file__).resolve().parents[1] / "configs" / "gaits" / "ampu
 SEED0 = 1000
 
 
+def _read_config(path: str | Path) -> dict:
+    """A training config's fields, its ``base:`` chain merged in as train/ppo.py does; a
+    file that cannot be read ends the program with one line naming it."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from ppo import read_config
+
+    cfg = read_config(path)
+    for key in ("env", "eval_env"):
+        if not isinstance(cfg.get(key) or {}, dict):
+            raise SystemExit(f"{path}: {key} = {cfg[key]!r} must be a mapping of env arguments")
+    return cfg
+
+
 def _env_kwargs(config: str | Path | None, action_mode: str | None = None) -> dict:
     root = Path(__file__).resolve().parents[1]
-    cfg = yaml.safe_load(Path(config or root / "configs" / "train" / "hip_level.yaml").read_text())
-    kw = {**cfg["env"], **(cfg.get("eval_env") or {})}  # evaluation replacements, as train/ppo.py
+    cfg = _read_config(config or root / "configs" / "train" / "hip_level.yaml")
+    kw = {**(cfg.get("env") or {}), **(cfg.get("eval_env") or {})}  # evaluation replacements, as train/ppo.py
     if "damping_bounds" in kw:
         kw["damping_bounds"] = tuple(kw["damping_bounds"])
     if action_mode:
@@ -72,19 +84,63 @@ def _record(env_kwargs: dict, policy, seed: int, path: str, max_steps: int = 100
     rec.paths[0].replace(out)
 
 
-def sb3_policy(run_dir: Path, model_path: Path | None = None):
-    """A policy function from a run directory's model and VecNormalize statistics."""
-    import pickle
+def load_model_file(path: Path):
+    """A PPO model from ``path``; a file that is missing, incomplete (a zip archive cut
+    short) or not a model ends the program with one line naming it."""
+    import zipfile
 
     from stable_baselines3 import PPO
 
-    model = PPO.load(str(model_path or run_dir / "model.zip"), device="cpu")
-    with open(run_dir / "vecnormalize.pkl", "rb") as f:
-        vn = pickle.load(f)
+    path = Path(path)
+    if not path.is_file():
+        raise SystemExit(f"{path}: no such model file")
+    try:
+        with zipfile.ZipFile(path) as z:
+            damaged = z.testzip()
+    except zipfile.BadZipFile:
+        raise SystemExit(f"{path}: incomplete model file (not a complete zip archive; a save cut short?); train "
+                         "again, or resume the run from a checkpoint") from None
+    if damaged is not None:
+        raise SystemExit(f"{path}: incomplete model file (its member {damaged} is damaged); train again, or resume "
+                         "the run from a checkpoint")
+    try:
+        return PPO.load(str(path), device="cpu")
+    except Exception as e:  # a complete archive that PPO cannot read: name the file, not the library's frames
+        first = (str(e).strip().splitlines() or [""])[0]
+        raise SystemExit(f"{path}: not a PPO model this stable-baselines3 can load ({type(e).__name__}: "
+                         f"{first})") from None
+
+
+def load_normalization(path: Path):
+    """The VecNormalize statistics pickled in ``path``; a file cut short or not such a
+    pickle ends the program with one line naming it."""
+    import pickle
+
+    try:
+        with open(path, "rb") as f:
+            vn = pickle.load(f)
+    except FileNotFoundError:
+        raise SystemExit(f"{path}: no such file (the run's VecNormalize statistics)") from None
+    except (EOFError, pickle.UnpicklingError, AttributeError, ImportError, ValueError, TypeError) as e:
+        raise SystemExit(f"{path}: incomplete or not VecNormalize statistics ({type(e).__name__})") from None
+    if not hasattr(getattr(vn, "obs_rms", None), "var"):
+        raise SystemExit(f"{path}: not VecNormalize statistics (no observation mean and variance)")
+    return vn
+
+
+def sb3_policy(run_dir: Path, model_path: Path | None = None):
+    """A policy function from a run directory's model and VecNormalize statistics: those
+    saved beside the model (best/vecnormalize.pkl, the statistics the best model was
+    evaluated with), else the run's last ones."""
+    model_path = Path(model_path or run_dir / "model.zip")
+    model = load_model_file(model_path)
+    beside = model_path.parent / "vecnormalize.pkl"
+    vn = load_normalization(beside if beside.is_file() else Path(run_dir) / "vecnormalize.pkl")
     mean, var, clip, eps = vn.obs_rms.mean, vn.obs_rms.var, vn.clip_obs, vn.epsilon
+    norm_obs = bool(getattr(vn, "norm_obs", True))
 
     def policy(obs, env):
-        o = np.clip((obs - mean) / np.sqrt(var + eps), -clip, clip)
+        o = np.clip((obs - mean) / np.sqrt(var + eps), -clip, clip) if norm_obs else obs
         a, _ = model.predict(o.astype(np.float32), deterministic=True)
         return np.asarray(a, dtype=np.float32)
 
@@ -123,7 +179,7 @@ def run_policy(run_dir: Path, model_path: Path | None = None):
     run_dir = Path(run_dir)
     env_kwargs = _env_kwargs(run_dir / "config.yaml")
     policy = sb3_policy(run_dir, model_path)
-    cfg = yaml.safe_load((run_dir / "config.yaml").read_text())
+    cfg = _read_config(run_dir / "config.yaml")
     if str(cfg.get("decision", "control")).startswith("heel_strike"):
         from amputee_gym.env.step_decisions import hold_until_heel_strike
 
@@ -224,8 +280,15 @@ def main(argv: list[str] | None = None) -> int:
             _record(kw, policy, seeds[0], args.rerun, n, reset_options)
     else:
         run = Path(args.target)
+        if not run.is_dir():
+            raise SystemExit(f"{run}: not a run directory and not a baseline {BASELINES}")
         if not (run / "model.zip").exists():
+            if (run / "checkpoints").is_dir():
+                raise SystemExit(f"{run}: no model.zip (training stopped before its end); finish it with "
+                                 f"python train/ppo.py --resume {run}")
             raise SystemExit(f"{run}: not a run directory (no model.zip) and not a baseline {BASELINES}")
+        if not (run / "config.yaml").is_file():
+            raise SystemExit(f"{run}: no config.yaml; the run's env is unknown")
         best = run / "best" / "best_model.zip"
         model_path = best if args.model == "best" and best.exists() else run / "model.zip"
         try:
