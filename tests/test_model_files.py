@@ -107,7 +107,7 @@ def test_massless_coordinate_with_a_potential_is_rejected():
 
 
 def test_knee_spring_variant_spans_the_knee_as_its_geometry_says(tmp_path):
-    """scripts/knee_spring_variant.py (an experiment, outside amputee_gym/models/): its
+    """experiments/knee_spring_variant.py (an experiment, outside amputee_gym/models/): its
     spring runs from 30 mm ahead of and 30 mm above the thigh's distal node to 30 mm
     ahead of and 60 mm below the shank's proximal node, and the sound knee's hinge is
     15 mm behind both nodes. Flexing the knee by φ turns the shank's mount about the
@@ -126,7 +126,7 @@ def test_knee_spring_variant_spans_the_knee_as_its_geometry_says(tmp_path):
     from amputee_gym.walkers.gait import walk
 
     out = tmp_path / "ks.yaml"
-    r = subprocess.run([sys.executable, str(ROOT / "scripts" / "knee_spring_variant.py"), "--k", "8000",
+    r = subprocess.run([sys.executable, str(ROOT / "experiments" / "knee_spring_variant.py"), "--k", "8000",
                         "--out", str(out)], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr[-1000:]
     model = load_model(out)

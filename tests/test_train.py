@@ -13,6 +13,9 @@ import numpy as np
 import pytest
 import yaml
 
+#: every test here trains or evaluates a policy
+pytestmark = pytest.mark.slow
+
 ROOT = Path(__file__).resolve().parents[1]
 TINY = {
     "name": "tiny", "env": {"model": "amputee_walker", "action_mode": "hip", "slope_deg": 2.25},

@@ -91,6 +91,7 @@ def _zip_timesteps(path: Path) -> int:
 # --------------------------------------------------------------------------- the history
 
 
+@pytest.mark.slow
 def test_sigint_sigterm_and_resumes_keep_the_whole_history(tmp_path):
     """Train, SIGINT after three evaluations, resume, SIGTERM the process group, resume to
     the end: every evaluation and every monitor episode is there once, in order; the
@@ -192,6 +193,7 @@ def test_sigint_sigterm_and_resumes_keep_the_whole_history(tmp_path):
     assert final["model"]["path"] == "best/best_model.zip" and final["model"]["timesteps"] == best["timesteps"]
 
 
+@pytest.mark.slow
 def test_sigterm_to_the_group_with_grouped_workers_stops_cleanly(tmp_path):
     cfg_path = _write(tmp_path / "g.yaml", _cfg(total_timesteps=100_000, envs_per_worker=2))
     out = tmp_path / "run"
@@ -205,6 +207,7 @@ def test_sigterm_to_the_group_with_grouped_workers_stops_cleanly(tmp_path):
     assert ppo.zip_problem(ppo.last_checkpoint(out)[0]) is None
 
 
+@pytest.mark.slow
 def test_sigint_during_the_final_evaluation_stops_it(tmp_path):
     # no evaluation in training (its frequency is past the total), 300 episodes in the final one
     cfg_path = _write(tmp_path / "f.yaml", _cfg(eval={"freq_steps": 10_000, "episodes": 300}))
@@ -237,6 +240,7 @@ def test_an_existing_run_folder_is_refused_without_resume_or_overwrite(tmp_path)
     assert {p: p.read_bytes() for p in out.rglob("*") if p.is_file()} == before
 
 
+@pytest.mark.slow
 def test_overwrite_clears_the_folder_first(tmp_path):
     out = tmp_path / "run"
     (out / "checkpoints").mkdir(parents=True)
@@ -502,6 +506,7 @@ def _bad_env():
     raise ValueError("slope_deg='steep' must be a number of degrees")
 
 
+@pytest.mark.slow
 def test_grouped_vec_env_raises_a_worker_s_env_error_and_closes_past_dead_workers():
     from amputee_gym.env.grouped_vec_env import GroupedSubprocVecEnv
 
