@@ -21,6 +21,7 @@ PPO_SCRIPT = ROOT / "train" / "ppo.py"
 EVAL_SCRIPT = ROOT / "train" / "evaluate.py"
 sys.path.insert(0, str(ROOT / "train"))
 import ppo  # noqa: E402
+import run_folder  # noqa: E402
 
 TINY = {
     "name": "tiny", "env": {"model": "amputee_walker", "action_mode": "hip", "slope_deg": 2.25},
@@ -74,7 +75,7 @@ def _stop(proc: subprocess.Popen, sig: signal.Signals, log: Path) -> str:
 
 
 def _history(out: Path, name: str = "evaluations.npz") -> dict:
-    return ppo.load_history(out / "eval" / name)
+    return run_folder.load_history(out / "eval" / name)
 
 
 def _monitor(path: Path) -> tuple[list[str], list[list[str]]]:
@@ -107,7 +108,7 @@ def test_sigint_sigterm_and_resumes_keep_the_whole_history(tmp_path):
     assert proc.returncode == 130, text[-3000:]
     assert "saved a final checkpoint" in text and TRACEBACK not in text
     h1 = _history(out)
-    t1 = ppo.last_checkpoint(out)[2]
+    t1 = run_folder.last_checkpoint(out)[2]
     assert h1["timesteps"][-1] <= t1
     best1 = json.loads((out / "best" / "best.json").read_text())
     config_bytes = (out / "config.yaml").read_bytes()
@@ -120,7 +121,7 @@ def test_sigint_sigterm_and_resumes_keep_the_whole_history(tmp_path):
 
     def later() -> bool:
         t = _history(out)["timesteps"]
-        ck = ppo.last_checkpoint(out)[2]
+        ck = run_folder.last_checkpoint(out)[2]
         return ck > t1 and len(t) >= len(h1["timesteps"]) + 2 and t[-1] > ck
 
     _wait(later, proc, log)
@@ -131,8 +132,8 @@ def test_sigint_sigterm_and_resumes_keep_the_whole_history(tmp_path):
     for bad in (TRACEBACK, "BrokenPipeError", "ConnectionResetError", "EOFError"):
         assert bad not in text, text[-3000:]
     h2 = _history(out)
-    t2 = ppo.last_checkpoint(out)[2]
-    assert t2 > t1 and ppo.zip_problem(out / "checkpoints" / f"ppo_{t2}_steps.zip") is None
+    t2 = run_folder.last_checkpoint(out)[2]
+    assert t2 > t1 and run_folder.zip_problem(out / "checkpoints" / f"ppo_{t2}_steps.zip") is None
     best2 = json.loads((out / "best" / "best.json").read_text())
 
     # 3: resume to the end, with the same config named
@@ -199,12 +200,12 @@ def test_sigterm_to_the_group_with_grouped_workers_stops_cleanly(tmp_path):
     out = tmp_path / "run"
     log = tmp_path / "log.txt"
     proc = _start("--config", cfg_path, "--out", out, log=log)
-    _wait(lambda: ppo.last_checkpoint(out) is not None, proc, log)
+    _wait(lambda: run_folder.last_checkpoint(out) is not None, proc, log)
     time.sleep(1.0)
     text = _stop(proc, signal.SIGTERM, log)
     assert proc.returncode == 143, text[-3000:]
     assert TRACEBACK not in text and "BrokenPipeError" not in text
-    assert ppo.zip_problem(ppo.last_checkpoint(out)[0]) is None
+    assert run_folder.zip_problem(run_folder.last_checkpoint(out)[0]) is None
 
 
 @pytest.mark.slow
@@ -222,7 +223,7 @@ def test_sigint_during_the_final_evaluation_stops_it(tmp_path):
     assert time.time() - t0 < 30
     assert "the final evaluation was skipped" in text and f"python train/evaluate.py {out}" in text
     assert TRACEBACK not in text
-    assert ppo.zip_problem(out / "model.zip") is None and not (out / "final_eval.json").exists()
+    assert run_folder.zip_problem(out / "model.zip") is None and not (out / "final_eval.json").exists()
 
 
 # --------------------------------------------------------------------------- refusals
@@ -250,7 +251,7 @@ def test_overwrite_clears_the_folder_first(tmp_path):
     r = _run(PPO_SCRIPT, "--config", _write(tmp_path / "c.yaml", _cfg()), "--out", out, "--overwrite",
              "--no-progress")
     assert r.returncode == 0, r.stderr[-3000:]
-    assert not (out / "notes.txt").exists() and ppo.last_checkpoint(out)[2] == 256
+    assert not (out / "notes.txt").exists() and run_folder.last_checkpoint(out)[2] == 256
     assert yaml.safe_load((out / "config.yaml").read_text())["name"] == "tiny"
     # a folder that holds no run is not cleared
     other = tmp_path / "not_a_run"
@@ -388,7 +389,7 @@ CATALOG = [
     ("name with a slash", {"name": "../escape"}, "name = '../escape' must be a non-empty folder name"),
     ("no ppo field", {"-ppo": None}, "needs a 'ppo' field"),
     ("decision unknown", {"decision": "sometimes"}, "decision = 'sometimes'; valid: control"),
-    ("yaml syntax error", "name: tiny\nenv: {model: amputee_walker\nppo: {}\n", "not valid YAML: expected ',' or '}'"),
+    ("yaml syntax error", "name: tiny\nenv: {model: amputee_walker\nppo: {}\n", "not valid YAML: line 3, column 4: expected ',' or '}'"),
     ("a list, not a mapping", "- name: tiny\n- ppo: {}\n", "a training config is a mapping of fields"),
     ("an empty file", "", "this file holds nothing"),
     ("missing file", None, "no such config file"),
@@ -462,16 +463,16 @@ def test_atomic_file_keeps_the_old_file_when_a_save_is_cut_short(tmp_path):
         raise KeyboardInterrupt
 
     with pytest.raises(KeyboardInterrupt):
-        ppo.atomic_file(target, cut_short)
+        run_folder.atomic_file(target, cut_short)
     assert target.read_bytes() == b"old" and sorted(p.name for p in tmp_path.iterdir()) == ["model.zip"]
-    ppo.atomic_file(target, lambda p: p.write_bytes(b"new"))
+    run_folder.atomic_file(target, lambda p: p.write_bytes(b"new"))
     assert target.read_bytes() == b"new" and sorted(p.name for p in tmp_path.iterdir()) == ["model.zip"]
 
 
 def test_rewind_moves_what_follows_the_checkpoint_aside(tmp_path):
     out = tmp_path / "run"
     (out / "monitor").mkdir(parents=True)
-    ppo.save_history(out / "eval" / "evaluations.npz", {
+    run_folder.save_history(out / "eval" / "evaluations.npz", {
         "timesteps": [256, 512, 768, 1024], "results": [[1.0, 2.0], [5.0, 6.0], [9.0, 9.5], [3.0, 3.0]],
         "ep_lengths": [[10, 10], [20, 20], [30, 30], [40, 40]]})
     (out / "best").mkdir()
@@ -480,18 +481,18 @@ def test_rewind_moves_what_follows_the_checkpoint_aside(tmp_path):
     # env steps at the checkpoint of 512 timesteps (2 envs): 256; the last row is cut short
     (out / "monitor" / "env_0.monitor.csv").write_text(head + "1.0,100,1.0,0.5,100\n2.0,150,2.0,0.7,250\n"
                                                        "3.0,50,3.0,0.2,300\n4.0,20,3.5,0.1,32")
-    assert ppo.rewind_history(out, 512, 2) == (2, 1)
-    h = ppo.load_history(out / "eval" / "evaluations.npz")
+    assert run_folder.rewind_history(out, 512, 2) == (2, 1)
+    h = run_folder.load_history(out / "eval" / "evaluations.npz")
     assert h["timesteps"] == [256, 512] and h["results"] == [[1.0, 2.0], [5.0, 6.0]]
-    assert ppo.load_history(out / "eval" / "superseded.npz")["timesteps"] == [768, 1024]
+    assert run_folder.load_history(out / "eval" / "superseded.npz")["timesteps"] == [768, 1024]
     log = (out / "monitor" / "env_0.monitor.csv").read_text()
     assert log == head + "1.0,100,1.0,0.5,100\n2.0,150,2.0,0.7,250\n"
     assert (out / "monitor" / "env_0.superseded.csv").read_text() == head + "3.0,50,3.0,0.2,300\n"
     # the bar for a new best model counts the superseded evaluations (mean 9.25 at 768)
-    assert ppo.best_so_far(out) == 9.25
+    assert run_folder.best_so_far(out) == 9.25
     # a monitor log from before run_steps was logged is kept aside whole
     (out / "monitor" / "env_1.monitor.csv").write_text('#{"t_start": 1.0}\nr,l,t\n1,2,3\n')
-    ppo.rewind_history(out, 512, 2)
+    run_folder.rewind_history(out, 512, 2)
     assert (out / "monitor" / "env_1.earlier.monitor.csv").exists()
     assert not (out / "monitor" / "env_1.monitor.csv").exists()
 

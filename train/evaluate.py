@@ -49,7 +49,7 @@ def _read_config(path: str | Path) -> dict:
     """A training config's fields, its ``base:`` chain merged in as train/ppo.py does; a
     file that cannot be read ends the program with one line naming it."""
     sys.path.insert(0, str(Path(__file__).resolve().parent))
-    from ppo import read_config
+    from run_config import read_config
 
     cfg = read_config(path)
     for key in ("env", "eval_env"):

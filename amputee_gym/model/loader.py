@@ -102,7 +102,7 @@ def _expanded_size(node, memo: dict[int, int], limit: int) -> int:
     return n
 
 
-def _yaml_problem(exc: yaml.YAMLError) -> str:
+def yaml_problem(exc: yaml.YAMLError) -> str:
     """A YAML error in one line: where, and what."""
     mark = getattr(exc, "problem_mark", None)
     problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
@@ -147,7 +147,7 @@ def read_model_file(path: Path) -> Any:
                              "(an alias bomb?); a model file needs far fewer")
         return loader.construct_document(node)
     except yaml.YAMLError as exc:
-        raise ModelError(f"{path}: not valid YAML: {_yaml_problem(exc)}") from None
+        raise ModelError(f"{path}: not valid YAML: {yaml_problem(exc)}") from None
     finally:
         loader.dispose()
 
