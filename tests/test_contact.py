@@ -256,17 +256,17 @@ def test_event_estimate_is_exact_for_a_cubic_event_function():
     """The located-event estimate is the root of the cubic Hermite interpolant of f and
     ḟ at the bracket's ends, so for a cubic f it is f's own root: here
     f(t) = (t − 0.3)(t² + 1) on [0, 1] and f(t) = t³ − 0.2 (root 0.2^(1/3))."""
-    from amputee_gym.solver.simulator import _hermite_root
+    from amputee_gym.solver.events import hermite_root
 
     f = lambda t: (t - 0.3) * (t * t + 1)  # noqa: E731
     df = lambda t: 3 * t * t - 0.6 * t + 1  # noqa: E731
-    assert _hermite_root(0.0, 1.0, f(0.0), df(0.0), f(1.0), df(1.0)) == pytest.approx(0.3, abs=1e-12)
+    assert hermite_root(0.0, 1.0, f(0.0), df(0.0), f(1.0), df(1.0)) == pytest.approx(0.3, abs=1e-12)
     g = lambda t: t ** 3 - 0.2  # noqa: E731
     dg = lambda t: 3 * t * t  # noqa: E731
     lo, hi = 0.25, 0.9
-    assert _hermite_root(lo, hi, g(lo), dg(lo), g(hi), dg(hi)) == pytest.approx(0.2 ** (1 / 3), abs=1e-12)
+    assert hermite_root(lo, hi, g(lo), dg(lo), g(hi), dg(hi)) == pytest.approx(0.2 ** (1 / 3), abs=1e-12)
     # a root at the bracket's end is found too
-    assert _hermite_root(0.0, 0.3, f(0.0), df(0.0), f(0.3), df(0.3)) == pytest.approx(0.3, abs=1e-12)
+    assert hermite_root(0.0, 0.3, f(0.0), df(0.0), f(0.3), df(0.3)) == pytest.approx(0.3, abs=1e-12)
 
 
 def _bounce(locate_release, dt, K=1000.0):
