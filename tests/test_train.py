@@ -121,7 +121,7 @@ def test_eval_env_replaces_env_arguments_for_evaluation(tmp_path):
     cfg_path = _config(tmp_path, env={**TINY["env"], "slope_deg": [0.0, 2.5]}, eval_env={"slope_deg": 0.0})
     cfg = ppo.load_config(cfg_path)
     assert ppo.eval_env_kwargs(cfg)["slope_deg"] == 0.0 and cfg["env"]["slope_deg"] == [0.0, 2.5]
-    assert ev._env_kwargs(cfg_path)["slope_deg"] == 0.0
+    assert ev.evaluation_env_kwargs(cfg_path)["slope_deg"] == 0.0
     bad = _config(tmp_path, eval_env=[1, 2])
     try:
         ppo.load_config(bad)

@@ -12,7 +12,7 @@ with ``--gait-start env`` from the env's start, as every other controller does).
 the action mode it needs). Seeds are 1000, 1001, … for every controller.
 ``--action-noise SIGMA`` adds N(0, SIGMA²) to every action (normalised units), a
 robustness probe: how much disturbance a gait takes before it falls. ``--seconds S``
-sets each episode's horizon (default 20 s, the issue's; 1000 control steps of 0.02 s).
+sets each episode's horizon (default 20 s: 1000 control steps of 0.02 s).
 """
 
 from __future__ import annotations
@@ -58,7 +58,9 @@ def _read_config(path: str | Path) -> dict:
     return cfg
 
 
-def _env_kwargs(config: str | Path | None, action_mode: str | None = None) -> dict:
+def evaluation_env_kwargs(config: str | Path | None, action_mode: str | None = None) -> dict:
+    """The env arguments a run or baseline is evaluated with: the config's env with its
+    eval_env replacements (default config: hip_level's), and ``action_mode`` if given."""
     root = Path(__file__).resolve().parents[1]
     cfg = _read_config(config or root / "configs" / "train" / "hip_level.yaml")
     kw = {**(cfg.get("env") or {}), **(cfg.get("eval_env") or {})}  # evaluation replacements, as train/ppo.py
@@ -177,7 +179,7 @@ def run_policy(run_dir: Path, model_path: Path | None = None):
     """``(env_kwargs, policy)`` of a run: its evaluation env and its policy composed as in
     training (held from heel strike to heel strike, through the swing controller)."""
     run_dir = Path(run_dir)
-    env_kwargs = _env_kwargs(run_dir / "config.yaml")
+    env_kwargs = evaluation_env_kwargs(run_dir / "config.yaml")
     policy = sb3_policy(run_dir, model_path)
     cfg = _read_config(run_dir / "config.yaml")
     if str(cfg.get("decision", "control")).startswith("heel_strike"):
@@ -240,7 +242,7 @@ def main(argv: list[str] | None = None) -> int:
                     help="standard deviation of Gaussian noise added to every action, in the action's normalised "
                          "units [-1, 1] (0.1 = 6 N m of hip torque at a 60 N m limit); default 0")
     ap.add_argument("--seconds", type=float, default=20.0, metavar="S",
-                    help="horizon of each episode in seconds of simulated time; default 20 (the issue's)")
+                    help="horizon of each episode in seconds of simulated time; default 20")
     args = ap.parse_args(argv)
     if args.episodes < 1:
         raise SystemExit(f"--episodes {args.episodes}: give at least one episode")
@@ -251,7 +253,7 @@ def main(argv: list[str] | None = None) -> int:
     seeds = list(range(SEED0, SEED0 + args.episodes))
     if args.target in BASELINES:
         modes = {"passive": None, "pd_hip": "hip", "best_fixed_damping": "damping", "powered_gait": "hip"}
-        kw = _env_kwargs(args.config, modes[args.target])
+        kw = evaluation_env_kwargs(args.config, modes[args.target])
         try:
             n = horizon_steps(kw, args.seconds)
         except ValueError as e:
@@ -292,7 +294,7 @@ def main(argv: list[str] | None = None) -> int:
         best = run / "best" / "best_model.zip"
         model_path = best if args.model == "best" and best.exists() else run / "model.zip"
         try:
-            horizon_steps(_env_kwargs(run / "config.yaml"), args.seconds)
+            horizon_steps(evaluation_env_kwargs(run / "config.yaml"), args.seconds)
         except ValueError as e:
             raise SystemExit(f"--seconds: {e}") from None
         res = evaluate_run(run, args.episodes, args.rerun, model_path=model_path, action_noise=args.action_noise,
