@@ -10,7 +10,7 @@ with H_C = Σ_i [m_i (r_i − r_C) × ṙ_i + J_i θ̇_i]. A hip torque changes 
 through the configuration (where it moves the legs' mass, and so the centre of mass
 relative to the foot); it cannot add angular momentum of its own. At a heel strike the
 impulse passes through the new contact point, so H about that point is kept through the
-impact. These are the budget of a walking step (used in the issue-8 note), and an
+impact. These are the budget of a walking step (experiments/momentum_budget.py), and an
 independent check of the simulator (tests/test_momentum.py).
 
 Sign: z out of the page, counter-clockwise positive. The walkers walk in +x, so a
