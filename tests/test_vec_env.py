@@ -63,7 +63,7 @@ def test_same_trajectories_as_dummy_vec_env_with_auto_reset_and_attributes():
 
 
 def test_info_arrays_split_and_join_back():
-    from amputee_gym.env._vec_worker import join_info_arrays, split_info_arrays
+    from amputee_gym.env.vec_worker import join_info_arrays, split_info_arrays
 
     infos = [{"a": np.full(2, float(k)), "b": k, "c": np.zeros(k + 1)} for k in range(3)]
     infos[1]["only_here"] = np.ones(3)

@@ -25,8 +25,8 @@ import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
-from ._vec_worker import PickledFns, WorkerFailure, combine_obs, join_info_arrays, unpack
-from ._vec_worker import worker as _worker
+from .vec_worker import PickledFns, WorkerFailure, combine_obs, join_info_arrays, unpack
+from .vec_worker import worker as _worker
 
 
 class WorkerGone(EOFError):
