@@ -292,7 +292,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--slope", type=_slope, default=None, help="slope in degrees (default: the model's)")
     p.add_argument("--dt", type=_dt, default=1e-3, help="time step in seconds (default 0.001)")
     p.add_argument("--json", default=None, metavar="FILE|-", help="write the result as JSON")
-    p.add_argument("--sweep", default=None, metavar="START:STOP:N", help="continue the cycle over slopes (degrees)")
+    p.add_argument("--sweep", default=None, metavar="START:STOP:N", help="continue the cycle over slopes (degrees); writes MODEL_sweep.json and "
+                   "MODEL_sweep.png unless --json and --png name other files")
     p.add_argument("--png", default=None, help="bifurcation diagram file for --sweep")
     p.set_defaults(func=cmd_limit_cycle)
 

@@ -222,7 +222,7 @@ def test_impact_term_charges_carnots_energy_loss_of_each_heel_strike():
     np.testing.assert_allclose(paid, expected, rtol=1e-6, atol=1e-12)
     with pytest.raises(ValueError, match=r"reward_weights\['impact'\] = -1.0"):
         AmputeeWalkEnv(reward_weights={"impact": -1.0})
-    with pytest.raises(TypeError, match=r"'impact_loss_weight' is now reward_weights=\{'impact'"):
+    with pytest.raises(TypeError, match=r"'impact_loss_weight' is not an argument of AmputeeWalk-v0: the reward weights are reward_weights=\{'impact'"):
         AmputeeWalkEnv(impact_loss_weight=1.0)
 
 
@@ -251,7 +251,7 @@ def test_lead_term_pays_the_centre_of_mass_lead_over_the_stance_foot():
     assert seen >= 20
     with pytest.raises(ValueError, match=r"reward_weights\['lead'\] = -1.0"):
         AmputeeWalkEnv(reward_weights={"lead": -1.0})
-    with pytest.raises(TypeError, match=r"'lead_reward_weight' is now reward_weights=\{'lead'"):
+    with pytest.raises(TypeError, match=r"'lead_reward_weight' is not an argument of AmputeeWalk-v0: the reward weights are reward_weights=\{'lead'"):
         AmputeeWalkEnv(lead_reward_weight=1.0)
 
 
@@ -282,7 +282,7 @@ def test_step_length_term_pays_the_square_of_the_geometric_step_length():
     assert all(w * 0.46 ** 2 < e < w * 0.50 ** 2 for e in expected if e > 0)
     with pytest.raises(ValueError, match=r"reward_weights\['step_length'\] = -1.0"):
         AmputeeWalkEnv(reward_weights={"step_length": -1.0})
-    with pytest.raises(TypeError, match=r"'step_length_reward_weight' is now reward_weights=\{'step_length'"):
+    with pytest.raises(TypeError, match=r"'step_length_reward_weight' is not an argument of AmputeeWalk-v0: the reward weights are reward_weights=\{'step_length'"):
         AmputeeWalkEnv(step_length_reward_weight=1.0)
 
 

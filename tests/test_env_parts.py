@@ -49,43 +49,62 @@ def test_reward_weights_are_validated_by_name():
     for bad in (float("nan"), float("inf"), -0.5, "1", True):
         with pytest.raises(ValueError, match=r"reward_weights\['forward'\]"):
             AmputeeWalkEnv(reward_weights={"forward": bad})
-    with pytest.raises(TypeError, match=r"'alive_bonus' is now reward_weights=\{'alive'"):
+    with pytest.raises(TypeError, match=r"'alive_bonus' is not an argument of AmputeeWalk-v0: the reward weights are reward_weights=\{'alive'"):
         AmputeeWalkEnv(alive_bonus=0.1)
     with pytest.raises(TypeError, match="unexpected keyword argument 'speed_bonus'"):
         AmputeeWalkEnv(speed_bonus=0.1)
 
 
-def test_a_zero_weight_drops_its_term():
-    env = AmputeeWalkEnv(reward_weights={"alive": 0.0, "energy": 2.0})
-    env.reset(seed=0)
-    _, r, _, _, info = env.step(env.nominal_action())
-    assert set(info["reward_terms"]) == {"forward", "energy"}
-    assert r == pytest.approx(sum(info["reward_terms"].values()))
-    # the energy term: -(positive actuator power + hydraulic power) / (m g), weighted 2
-    P = info["actuator_power_W"] + info["hydraulic_power_W"]
-    assert info["reward_terms"]["energy"] == pytest.approx(-2.0 * P / (env.total_mass * 9.81), rel=1e-12)
+def test_a_zero_weight_drops_its_term_and_the_energy_term_is_the_hydraulic_power():
+    # one 2 ms solver step per control step, no hip torque: the energy term is the
+    # trapezoid of the hydraulic's dissipated power c(L̇) L̇² (c_flex in compression,
+    # c_ext in traction), with L̇ read from the observation's geometry, over m g
+    env = AmputeeWalkEnv(action_mode="damping", slope_deg=2.25, control_dt=0.002, sim_dt=0.002,
+                         reward_weights={"alive": 0.0, "forward": 0.0, "energy": 2.0})
+    obs, _ = env.reset(seed=0)
+    c_flex, c_ext = 800.0, 300.0
+    a = env.damping_action(c_flex, c_ext)
+    i = env.obs_index("hydraulic_rate")
+    weight = env.total_mass * env.model.gravity
+    power = lambda Ld: (c_ext if Ld > 0 else c_flex) * Ld ** 2  # noqa: E731
+    checked = 0
+    obs, *_ = env.step(a)  # the damping in force from here on
+    for _ in range(200):
+        Ld0 = obs[i]
+        obs, r, term, _, info = env.step(a)
+        assert set(info["reward_terms"]) == {"energy"} and r == info["reward_terms"]["energy"]
+        if "events" not in info:  # a step that a located event splits is no longer one trapezoid
+            expected = -2.0 * 0.5 * (power(Ld0) + power(obs[i])) / weight
+            assert info["reward_terms"]["energy"] == pytest.approx(expected, rel=1e-6, abs=1e-12)
+            checked += 1
+        assert not term
+    assert checked > 150
 
 
 @pytest.fixture
 def toy_reward_term():
-    @rewards.register("hip_height", "m")
-    def hip_height(o: rewards.StepOutcome) -> float:
-        """Hip height above the slope at the step's end [m]."""
-        return float(o.env.sim.aux()["q"][o.env.falls.indices.hip_y])
+    @rewards.register("kinetic_energy", "J")
+    def kinetic_energy(o: rewards.StepOutcome) -> float:
+        """The walker's kinetic energy at the step's end [J]."""
+        return o.env.sim.energies(o.env.sim.state)["T"]
 
-    yield hip_height
-    rewards.unregister("hip_height")
+    yield kinetic_energy
+    rewards.unregister("kinetic_energy")
 
 
 def test_a_new_reward_term_is_one_function_and_its_registration(toy_reward_term):
-    env = AmputeeWalkEnv(slope_deg=2.25, reset_noise_scale=0.0, reward_weights={"hip_height": 2.0})
-    obs, _ = env.reset(seed=0)
+    env = AmputeeWalkEnv(slope_deg=2.25, reset_noise_scale=0.0, reward_weights={"kinetic_energy": 2.0})
+    env.reset(seed=0)
+    cs = env.cs
     for _ in range(5):
-        obs, r, _, _, info = env.step(env.nominal_action())
-        # the observation's hip height is the same quantity, read through the layout
-        assert info["reward_terms"]["hip_height"] == pytest.approx(2.0 * obs[env.obs_index("hip_height")])
+        _, r, _, _, info = env.step(env.nominal_action())
+        # independent of the compiled M: ½ Σ m v² over the absolute coordinates' masses
+        s = env.sim.state
+        v = cs.phi_jacobian(s.z, s.p) @ s.zd
+        T = 0.5 * float(np.sum(cs.masses * v ** 2))
+        assert info["reward_terms"]["kinetic_energy"] == pytest.approx(2.0 * T, rel=1e-9)
         assert r == pytest.approx(sum(info["reward_terms"].values()))
-    assert "hip_height" not in rewards.DEFAULT_WEIGHTS  # registered after import: weight 0 unless asked
+    assert rewards.default_weights()["kinetic_energy"] == 0.0  # off unless asked
 
 
 class KneeDampingScale(actions_mod.ActionMode):

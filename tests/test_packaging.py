@@ -47,13 +47,14 @@ def test_a_wheel_carries_the_models_and_walks_from_outside_the_repo(tmp_path):
 
 
 def test_rl_zoo3_trains_and_enjoys_the_env(tmp_path):
+    # the README's two commands, as written, but for a short training and a short enjoy
     conf = ROOT / "configs" / "zoo" / "ppo.yml"
-    common = ["--algo", "ppo", "--env", "AmputeeWalk-v0", "--gym-packages", "amputee_gym", "-f", str(tmp_path / "logs")]
+    common = ["--algo", "ppo", "--env", "AmputeeWalk-v0", "--gym-packages", "amputee_gym"]
     env = dict(os.environ, AMPUTEE_GYM_QUIET="1")
     subprocess.run([sys.executable, "-m", "rl_zoo3.train", *common, "--conf-file", str(conf), "-n", "2048",
                     "--eval-freq", "-1", "--seed", "0"], cwd=tmp_path, env=env, check=True, capture_output=True)
     run = tmp_path / "logs" / "ppo" / "AmputeeWalk-v0_1"
     assert (run / "AmputeeWalk-v0.zip").exists() and (run / "AmputeeWalk-v0" / "vecnormalize.pkl").exists()
-    out = subprocess.run([sys.executable, "-m", "rl_zoo3.enjoy", *common, "--no-render", "-n", "200"],
+    out = subprocess.run([sys.executable, "-m", "rl_zoo3.enjoy", *common, "-f", "logs/", "--no-render", "-n", "200"],
                          cwd=tmp_path, env=env, check=True, capture_output=True, text=True)
     assert "Loading running average" in out.stdout

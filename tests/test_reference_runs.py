@@ -1,7 +1,8 @@
 """The recorded reference runs (``tests/reference_runs.py``) still hold.
 
-The env rollouts must match bit for bit: the refactors that these guard change no
-floating-point operation of the physics, the observation or the reward. The passive
+A regression guard: the env rollouts must match bit for bit, since a change of
+structure changes no floating-point operation of the physics, the observation or the
+reward. The passive
 walks' JSON must match bit for bit too. The limit cycles' fixed points and Floquet
 multipliers must match within 10x the shooting tolerance (Newton on the Poincaré map
 stops at 1e-8 on the section state, so 1e-7), since a shooting run may take another
@@ -57,9 +58,9 @@ def _same(got, ref, rel: float, path: str = "") -> None:
 
 @pytest.mark.parametrize("walker", rr.WALKERS)
 def test_passive_walk_matches_the_recording(walker):
-    # bit for bit, but for the cost of transport: walk() divides by Model.total_mass, the
-    # one total mass, summed in node order where walk() once summed in element order
-    # (70.125 against 70.12499999999999 kg for the amputee walker: 1 ulp)
+    # bit for bit, but for the cost of transport: walk() divides by Model.total_mass,
+    # summed in node order (70.125 kg for the amputee walker), and the recording divided
+    # by the sum in element order (70.12499999999999 kg): 1 ulp
     ref = json.loads((rr.DATA / f"passive_{walker}.json").read_text())
     got = rr.cli_json("passive", walker, "--steps", str(rr.PASSIVE_STEPS))
     assert got["cost_of_transport"] == pytest.approx(ref.pop("cost_of_transport"), rel=1e-12, abs=0.0)

@@ -117,10 +117,10 @@ class AmputeeWalkEnv(gym.Env):
     | ``impact`` | −(kinetic energy the heel strikes took) / (m g Δ) | m/s | 0 |
     | ``lead`` | −M_g/(m g) about the single stance foot: the centre of mass's lead | m | 0 |
 
-    Weights are finite numbers >= 0 (each term's sign is built in). The keywords of
-    earlier releases (``forward_reward_weight``, ``energy_cost_weight``,
-    ``alive_bonus``, ``step_length_reward_weight``, ``impact_loss_weight``,
-    ``lead_reward_weight``) raise an error naming their key in ``reward_weights``.
+    Weights are finite numbers >= 0 (each term's sign is built in). The per-term
+    keywords ``forward_reward_weight``, ``energy_cost_weight``, ``alive_bonus``,
+    ``step_length_reward_weight``, ``impact_loss_weight`` and ``lead_reward_weight`` are
+    refused with an error naming their key in ``reward_weights``.
 
     ## Info
 
@@ -167,7 +167,10 @@ class AmputeeWalkEnv(gym.Env):
 
     ## Version history
 
-    - v0: first release.
+    - v0: first release. The reward's weights are one argument, ``reward_weights``; the
+      dynamics, observations and rewards are those of the first release, bit for bit
+      (``tests/test_reference_runs.py``), and ``info["reward_terms"]`` holds the terms
+      with non-zero weight.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
@@ -183,7 +186,8 @@ class AmputeeWalkEnv(gym.Env):
         self._kwargs = {k: v for k, v in locals().items() if k not in ("self", "renamed", "__class__")}
         for key in renamed:
             if key in RENAMED_KEYWORDS:
-                raise TypeError(f"{key!r} is now reward_weights={{{RENAMED_KEYWORDS[key]!r}: ...}}")
+                raise TypeError(f"{key!r} is not an argument of AmputeeWalk-v0: the reward weights are "
+                                f"reward_weights={{{RENAMED_KEYWORDS[key]!r}: ...}}")
             raise TypeError(f"AmputeeWalkEnv got an unexpected keyword argument {key!r}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode={render_mode!r}; valid: {self.metadata['render_modes']} or None")
@@ -218,6 +222,7 @@ class AmputeeWalkEnv(gym.Env):
             raise ValueError(f"solver settings {sorted(bad)} unknown; valid: {', '.join(SOLVER_OPTIONS)}")
         self.sim = Simulator(self.cs, Settings(dt=sim_dt, **extra))
         self.control_dt = float(control_dt)
+        self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.control_dt))}
         self.n_substeps = int(round(n_sub))
         self.slope_range = _check_slope(slope_deg, self.model.slope)
         m, cs = self.model, self.cs
@@ -229,6 +234,8 @@ class AmputeeWalkEnv(gym.Env):
         #: the action's hip torque entry, or None when the action mode sets none
         self.hip_entry = hip[1] if hip else None
         self.hip = m.hip_actuator
+        if max_hip_torque is not None and not (_is_number(max_hip_torque) and max_hip_torque > 0):
+            raise ValueError(f"max_hip_torque={max_hip_torque!r} (N m) must be a positive finite number")
         self.max_hip_torque = hip[0].max_torque_Nm if hip else (
             float(max_hip_torque) if max_hip_torque is not None else (self.hip.limit if self.hip else 0.0))
         self.damping_bounds = damping_bounds

@@ -2,7 +2,7 @@
 
 Per control step of length Δ the reward is ``Σ w_name · term_name(step)`` over the
 terms whose weight is non-zero; the weights come from the env's
-``reward_weights={name: weight}`` over :data:`DEFAULT_WEIGHTS`. Each weighted term is
+``reward_weights={name: weight}`` over :func:`default_weights`. Each weighted term is
 reported in ``info["reward_terms"]``.
 
 | name | term | unit | default weight |
@@ -113,9 +113,12 @@ def lead(o: StepOutcome) -> float:
     return o.env.gravity_lead_m()
 
 
-DEFAULT_WEIGHTS = {name: t.default_weight for name, t in REWARD_TERMS.items()}
+def default_weights() -> dict[str, float]:
+    """Every registered term's default weight (terms registered later included)."""
+    return {name: t.default_weight for name, t in REWARD_TERMS.items()}
 
-#: keyword arguments of earlier releases -> their key in ``reward_weights``
+
+#: per-term keywords the env refuses -> their key in ``reward_weights``
 RENAMED_KEYWORDS = {"forward_reward_weight": "forward", "energy_cost_weight": "energy", "alive_bonus": "alive",
                     "step_length_reward_weight": "step_length", "impact_loss_weight": "impact",
                     "lead_reward_weight": "lead"}

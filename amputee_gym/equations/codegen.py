@@ -20,7 +20,8 @@ from typing import Sequence
 import sympy as sp
 from sympy.printing.c import C99CodePrinter
 
-CFLAGS = ["-O2", "-fPIC", "-shared", "-fno-math-errno", "-w"]
+# -ffp-contract=off: no fused multiply-adds, so that a step rounds alike on every processor
+CFLAGS = ["-O2", "-fPIC", "-shared", "-fno-math-errno", "-ffp-contract=off", "-w"]
 
 
 class _Printer(C99CodePrinter):
