@@ -24,6 +24,7 @@ an element for its type: :meth:`Element.validate` (its parameters),
 from __future__ import annotations
 
 import math
+import reprlib
 from dataclasses import dataclass, fields, is_dataclass
 from typing import Any, ClassVar, TypeVar
 
@@ -32,6 +33,9 @@ import sympy as sp
 
 
 COORDS = ("x", "y", "theta")
+#: the largest magnitude of a model's parameters in SI units (masses, lengths,
+#: stiffnesses, dampings, forces, gravity); beyond it the equations lose all precision
+MAX_PARAMETER = 1e9
 COORD_INDEX = {"x": 0, "y": 1, "theta": 2}
 
 
@@ -104,6 +108,16 @@ def _rigid_kinetic(C: Coordinates, m: float, J: float, node: str) -> sp.Expr:
 def e_num(theta: float) -> np.ndarray:
     """Unit vector at angle θ [rad] from +Y, anticlockwise, as numbers (SPEC §1)."""
     return np.array([-math.sin(theta), math.cos(theta)])
+
+
+_REPR = reprlib.Repr()
+_REPR.maxstring = _REPR.maxother = 60
+_REPR.maxlevel = 3
+
+
+def _bounded_repr(v: Any) -> str:
+    """``repr(v)`` cut short: a bad value in a message is never printed whole."""
+    return _REPR.repr(v)
 
 
 class ElementError(ValueError):
@@ -192,8 +206,11 @@ class Element:
         the field and what would be valid. Subclasses add their own checks."""
         for k, unit in self.PARAMS.items():
             v = getattr(self, k)
-            if not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise ElementError(f"{where}: {k} = {v!r} must be a finite number ({unit})")
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise ElementError(f"{where}: {k} = {_bounded_repr(v)} must be a finite number ({unit})")
+            if abs(v) > MAX_PARAMETER:
+                raise ElementError(f"{where}: {k} = {v!r} is out of range; model parameters lie within "
+                                   f"±{MAX_PARAMETER:g} (SI units)")
             if k not in self.SIGNED_PARAMS and v < 0:
                 raise ElementError(f"{where}: {k} = {v} must be >= 0 ({unit})")
 

@@ -18,6 +18,7 @@ import numpy as np
 
 from .elements import (
     COORDS,
+    MAX_PARAMETER,
     Actuator,
     Element,
     ElementError,
@@ -38,6 +39,20 @@ class ModelError(ValueError):
 
 #: the longest model, element or node name [characters]
 MAX_NAME_LENGTH = 100
+#: the most elements a model may have: the amputee walker has 32; the symbolic
+#: derivation's time grows with about the 2.5th power of the size (a chain of 20 links,
+#: 39 elements, takes 30 s; one of 200 links would take hours)
+MAX_ELEMENTS = 64
+#: the most nodes a model may have (the amputee walker has 35)
+MAX_NODES = 128
+#: the most entries of each other list of a model (fix, fixin, feet, constraints,
+#: unilateral, actuators, placing.chain)
+MAX_ENTRIES = 64
+#: the most terms of one constraint or unilateral constraint (every coordinate once)
+MAX_TERMS = 3 * MAX_NODES
+
+__all__ = ["MAX_ELEMENTS", "MAX_ENTRIES", "MAX_NAME_LENGTH", "MAX_NODES", "MAX_PARAMETER", "MAX_TERMS", "Model",
+           "ModelError", "PlaceStep", "Placing", "check_name", "check_size"]
 
 
 def check_name(src: str, where: str, name: object) -> None:
@@ -54,14 +69,33 @@ def check_name(src: str, where: str, name: object) -> None:
 
 _REPR = reprlib.Repr()
 _REPR.maxstring = _REPR.maxother = 60
-_REPR.maxlist = _REPR.maxdict = _REPR.maxtuple = 6
+_REPR.maxlist = _REPR.maxdict = _REPR.maxtuple = _REPR.maxset = _REPR.maxfrozenset = 6
 _REPR.maxlevel = 3
+_NAMES = reprlib.Repr()
+_NAMES.maxstring = _NAMES.maxother = 40
+_NAMES.maxlist = _NAMES.maxtuple = 20
 
 
-def _short(v: object) -> str:
+def short_repr(v: object) -> str:
     """A bounded ``repr(v)`` for messages: a huge or deeply nested value is cut, never
     expanded in full."""
     return _REPR.repr(v)
+
+
+_short = short_repr
+
+
+def names_repr(names: object) -> str:
+    """A bounded ``repr`` of a list of valid names for a message: the first 20 of them."""
+    return _NAMES.repr(list(names) if not isinstance(names, (list, tuple)) else names)
+
+
+def check_size(src: str, what: str, items: object, limit: int, unit: str = "entries", name: str = "MAX_ENTRIES",
+               whose: str = "") -> None:
+    """Refuse a list ``what`` of more than ``limit`` items, naming the limit's constant."""
+    n = len(items) if isinstance(items, (list, tuple, dict)) else 0
+    if n > limit:
+        raise ModelError(f"{src}: {what} has {n} {unit}; {whose}at most {limit} ({name})")
 
 
 @dataclass
@@ -168,25 +202,32 @@ class Model:
         fault and what would be valid."""
         src = self.source
         check_name(src, "name", self.name)
+        self._check_sizes()
+        for n in self.nodes:
+            check_name(src, "node name", n)
         if len(set(self.nodes)) != len(self.nodes):
             dup = sorted({n for n in self.nodes if self.nodes.count(n) > 1})
-            raise ModelError(f"{src}: nodes listed twice: {dup}")
+            raise ModelError(f"{src}: nodes listed twice: {names_repr(dup)}")
         known = set(self.nodes)
         names: set[str] = set()
 
         def check_node(where: str, node: Any) -> None:
             if not isinstance(node, str) or node not in known:
-                raise ModelError(f"{src}: {where}: unknown node {node!r}; nodes are {self.nodes}")
+                raise ModelError(f"{src}: {where}: unknown node {_short(node)}; nodes are {names_repr(self.nodes)}")
 
         def check_coord(where: str, coord: Any) -> None:
             if not isinstance(coord, str) or coord not in COORDS:
-                raise ModelError(f"{src}: {where}: coordinate {coord!r} is not one of {list(COORDS)}")
+                raise ModelError(f"{src}: {where}: coordinate {_short(coord)} is not one of {list(COORDS)}")
+
+        def check_unique(where: str, name: str, seen: set[str], group: str) -> None:
+            if name in seen:
+                raise ModelError(f"{src}: {where}: the name is used twice; {group} names must be unique")
+            seen.add(name)
 
         for el in self.elements:
+            check_name(src, "element name", el.name)
             where = f"element {el.name!r} ({el.TYPE})"
-            if el.name in names:
-                raise ModelError(f"{src}: {where}: the name is used twice; element names must be unique")
-            names.add(el.name)
+            check_unique(where, el.name, names, "element")
             if len(el.nodes) not in el.N_NODES:
                 raise ModelError(f"{src}: {where}: has {len(el.nodes)} nodes; valid: {el.N_NODES}")
             if len(set(el.nodes)) != len(el.nodes):
@@ -200,76 +241,128 @@ class Model:
         used = {n for el in self.elements for n in el.nodes}
         unused = [n for n in self.nodes if n not in used]
         if unused:
-            raise ModelError(f"{src}: nodes {unused} are used by no element; remove them or attach them to an element")
+            raise ModelError(f"{src}: nodes {names_repr(unused)} are used by no element; remove them or attach them "
+                             "to an element")
         for i, fx in enumerate(self.fixes):
             check_node(f"fix[{i}]", fx.node)
             check_coord(f"fix[{i}]", fx.coord)
         pin_names: set[str] = set()
         for p in self.pins:
-            where = f"fixin {p.name!r}"
-            if p.name in pin_names:
-                raise ModelError(f"{src}: {where}: the name is used twice")
-            pin_names.add(p.name)
+            check_name(src, "foot name" if p.is_foot else "fixin name", p.name)
+            where = f"{'foot' if p.is_foot else 'fixin'} {p.name!r}"
+            check_unique(where, p.name, pin_names, "foot and fixin block")
             check_node(where, p.node)
             for c in p.coords:
                 check_coord(where, c)
-        uni_names = {u.name for u in self.unilateral}
+            coords = list(p.coords)
+            if len(set(coords)) != len(coords):
+                raise ModelError(f"{src}: {where}: coords {coords} repeat a coordinate; list each of x, y, theta once")
+            if p.is_foot and not {"x", "y"} <= set(coords):
+                raise ModelError(f"{src}: {where}: coords {coords} do not pin x and y; a foot on the ground pins both "
+                                 "(coords: [x, y], or [x, y, theta])")
+            if not coords:
+                raise ModelError(f"{src}: {where}: coords [] must list at least one of x, y, theta")
+        uni_names: set[str] = set()
+        for u in self.unilateral:
+            check_name(src, "unilateral name", u.name)
+            check_unique(f"unilateral {u.name!r}", u.name, uni_names, "unilateral constraint")
+            if u.name in pin_names:
+                raise ModelError(f"{src}: unilateral {u.name!r}: {u.name!r} names a foot (or fixin block) and a "
+                                 "unilateral constraint; the names an active set holds must be unique")
+        lin_names: set[str] = set()
+        for c in self.linear_constraints:
+            check_name(src, "constraint name", c.name)
+            check_unique(f"constraint {c.name!r}", c.name, lin_names, "constraint")
         for n in self.initial_pins:
             if n not in pin_names | uni_names:
-                raise ModelError(f"{src}: initial_active {n!r} is neither a fixin block nor a unilateral constraint; "
-                                 f"valid: {sorted(pin_names | uni_names)}")
+                raise ModelError(f"{src}: initial_active {_short(n)} is neither a fixin block nor a unilateral "
+                                 f"constraint; valid: {names_repr(sorted(pin_names | uni_names))}")
         for group, items in (("constraint", self.linear_constraints), ("unilateral", self.unilateral)):
             for u in items:
                 where = f"{group} {u.name!r}"
                 if not u.terms:
                     raise ModelError(f"{src}: {where}: needs at least one term")
+                check_size(src, where, u.terms, MAX_TERMS, "terms", "MAX_TERMS")
                 for node, coord, coef in u.terms:
                     check_node(where, node)
                     check_coord(where, coord)
                     if not isinstance(coef, (int, float)) or not math.isfinite(coef):
-                        raise ModelError(f"{src}: {where}: coefficient {coef!r} must be a finite number")
+                        raise ModelError(f"{src}: {where}: coefficient {_short(coef)} must be a finite number")
         for u in self.unilateral:
             where = f"unilateral {u.name!r}"
             if u.violated_when not in ("negative", "positive"):
-                raise ModelError(f"{src}: {where}: violated_when={u.violated_when!r}; valid: 'negative', 'positive'")
+                raise ModelError(f"{src}: {where}: violated_when={_short(u.violated_when)}; valid: 'negative', "
+                                 "'positive'")
             if u.method not in ("penalty", "multiplier"):
-                raise ModelError(f"{src}: {where}: method={u.method!r}; valid: 'penalty', 'multiplier'")
+                raise ModelError(f"{src}: {where}: method={_short(u.method)}; valid: 'penalty', 'multiplier'")
             if u.release_with is not None and u.release_with not in pin_names:
-                raise ModelError(f"{src}: {where}: release_with={u.release_with!r} is not a foot; feet are {sorted(pin_names)}")
+                raise ModelError(f"{src}: {where}: release_with={_short(u.release_with)} is not a foot; feet are "
+                                 f"{names_repr(sorted(pin_names))}")
             if u.method == "penalty" and (u.K <= 0 or u.C < 0):
                 raise ModelError(f"{src}: {where}: penalty needs K > 0 and C >= 0 (got K={u.K}, C={u.C})")
+        act_names: set[str] = set()
         for a in self.actuators:
+            check_name(src, "actuator name", a.name)
             where = f"actuator {a.name!r}"
+            check_unique(where, a.name, act_names, "actuator")
             if a.kind not in ("torque", "force"):
-                raise ModelError(f"{src}: {where}: kind={a.kind!r}; valid: 'torque', 'force'")
+                raise ModelError(f"{src}: {where}: kind={_short(a.kind)}; valid: 'torque', 'force'")
             check_node(where, a.node)
             if a.reaction is not None:
                 check_node(where, a.reaction)
             if a.kind == "force" and a.coord not in ("x", "y"):
-                raise ModelError(f"{src}: {where}: a force acts along 'x' or 'y', not {a.coord!r}")
+                raise ModelError(f"{src}: {where}: a force acts along 'x' or 'y', not {_short(a.coord)}")
+            if a.kind == "torque" and a.coord != "theta":
+                raise ModelError(f"{src}: {where}: a torque acts on 'theta', not {_short(a.coord)}; leave coord out")
+            if a.kind == "torque" and a.reaction == a.node:
+                raise ModelError(f"{src}: {where}: reaction {a.reaction!r} is the actuator's own node; a torque acts "
+                                 "between two different nodes (or give no reaction)")
             if a.limit < 0:
                 raise ModelError(f"{src}: {where}: limit={a.limit} must be >= 0")
         pl = self.placing
         check_node("placing.ref", pl.ref_node)
         for i, st in enumerate(pl.chain):
             if not isinstance(st.element, str) or st.element not in names:
-                raise ModelError(f"{src}: placing.chain[{i}]: unknown element {st.element!r}; elements are {sorted(names)}")
+                raise ModelError(f"{src}: placing.chain[{i}]: unknown element {_short(st.element)}; elements are "
+                                 f"{names_repr(sorted(names))}")
             el = self.element(st.element)
             if not isinstance(st.from_node, str) or st.from_node not in el.nodes:
-                raise ModelError(
-                    f"{src}: placing.chain[{i}]: node {st.from_node!r} is not a node of element {el.name!r} {list(el.nodes)}"
-                )
+                raise ModelError(f"{src}: placing.chain[{i}]: node {_short(st.from_node)} is not a node of element "
+                                 f"{el.name!r} {list(el.nodes)}")
+            if st.to_node is not None:
+                if not isinstance(st.to_node, str) or st.to_node not in el.nodes:
+                    raise ModelError(f"{src}: placing.chain[{i}]: to = {_short(st.to_node)} is not a node of element "
+                                     f"{el.name!r} {list(el.nodes)}")
+                if st.to_node == st.from_node:
+                    raise ModelError(f"{src}: placing.chain[{i}]: to = {st.to_node!r} is the node it is placed from; "
+                                     f"give the element's other end, one of {[n for n in el.nodes if n != st.from_node]}")
         for el_name in pl.rates:
             if el_name not in names:
-                raise ModelError(f"{src}: placing.rates: unknown element {el_name!r}; elements are {sorted(names)}")
+                raise ModelError(f"{src}: placing.rates: unknown element {_short(el_name)}; elements are "
+                                 f"{names_repr(sorted(names))}")
+        for node in pl.velocities:
+            if not isinstance(node, str) or node not in known:
+                raise ModelError(f"{src}: placing.velocities: unknown node {_short(node)}; nodes are "
+                                 f"{names_repr(self.nodes)}")
         if not (self.min_step_length >= 0 and self.arm_height >= 0):
             raise ModelError(f"{src}: contact.min_step_length_m and contact.arm_height_m must be >= 0")
         if not math.isfinite(self.slope) or abs(self.slope) > math.pi / 4:
             raise ModelError(f"{src}: slope {math.degrees(self.slope):.3g} deg must be finite and within ±45 deg")
-        if not (self.gravity > 0 and math.isfinite(self.gravity)):
-            raise ModelError(f"{src}: gravity {self.gravity} must be a positive number (m/s^2)")
+        if not (0 < self.gravity <= MAX_PARAMETER and math.isfinite(self.gravity)):
+            raise ModelError(f"{src}: gravity {self.gravity} must be a positive number (m/s^2) of at most "
+                             f"{MAX_PARAMETER:g}")
         if self.walker is not None:
             self.walker.validate(self)
+
+    def _check_sizes(self) -> None:
+        """The model within :data:`MAX_ELEMENTS`, :data:`MAX_NODES` and :data:`MAX_ENTRIES`."""
+        src = self.source
+        check_size(src, "the model", self.elements, MAX_ELEMENTS, "elements", "MAX_ELEMENTS", "a model has ")
+        check_size(src, "the model", self.nodes, MAX_NODES, "nodes", "MAX_NODES", "a model has ")
+        for what, items in (("fix", self.fixes), ("fixin and feet", self.pins),
+                            ("constraints", self.linear_constraints), ("unilateral", self.unilateral),
+                            ("actuators", self.actuators), ("placing.chain", self.placing.chain)):
+            check_size(src, what, items, MAX_ENTRIES)
 
     # ------------------------------------------------------------------------------
     def equation_spec(self) -> dict[str, Any]:

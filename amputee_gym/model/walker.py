@@ -13,8 +13,8 @@ import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-from .elements import Element
-from .model import ModelError
+from .elements import MAX_PARAMETER, Element
+from .model import ModelError, names_repr, short_repr
 
 if TYPE_CHECKING:
     from .model import Model
@@ -73,6 +73,24 @@ def _positive(v: Any) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v > 0
 
 
+def _carries_inertia(el: Element) -> bool:
+    """Whether ``el`` has a mass or an inertia (m > 0 or J > 0)."""
+    return float(getattr(el, "m", 0.0)) > 0 or float(getattr(el, "J", 0.0)) > 0
+
+
+def leg_carries_inertia(leg: "Leg", model: "Model", hip_node: str) -> bool:
+    """Whether a leg has inertia of its own while it swings: one of its segments has a
+    mass or an inertia, or an element with one node (a point mass) sits on a node of
+    its segments other than the hip. A leg with none has no inertia in its swing angle,
+    and the equations of motion are singular while its foot is off the ground."""
+    elements = {el.name: el for el in model.elements}
+    segs = [elements[s] for s in leg.segments if s in elements]
+    if any(_carries_inertia(el) for el in segs):
+        return True
+    on_leg = {n for el in segs for n in el.nodes} - {hip_node}
+    return any(len(el.nodes) == 1 and el.nodes[0] in on_leg and _carries_inertia(el) for el in model.elements)
+
+
 @dataclass(frozen=True)
 class Walker:
     """A validated walker description (a model file's ``walker:`` section).
@@ -115,7 +133,7 @@ class Walker:
         elements = {el.name: el for el in model.elements}
         feet = {p.name: p for p in model.feet}
         if not isinstance(self.legs, tuple) or not self.legs or not all(isinstance(lg, Leg) for lg in self.legs):
-            raise ModelError(f"{src}: walker.legs must list at least one leg; feet are {sorted(feet)}")
+            raise ModelError(f"{src}: walker.legs must list at least one leg; feet are {names_repr(sorted(feet))}")
         seen_feet: dict[str, str] = {}
         seen_labels: dict[str, str] = {}
         seen_segments: dict[str, str] = {}
@@ -124,7 +142,7 @@ class Walker:
             if lg.foot not in feet:
                 kind = "a fixin block, not a foot" if lg.foot in {p.name for p in model.pins} else "not a pin"
                 raise ModelError(f"{src}: {where}: {lg.foot!r} is {kind}; a leg is keyed by its foot's name, "
-                                 f"feet are {sorted(feet)}")
+                                 f"feet are {names_repr(sorted(feet))}")
             if lg.foot in seen_feet:
                 raise ModelError(f"{src}: {where}: the leg of foot {lg.foot!r} is listed twice; list each foot once")
             seen_feet[lg.foot] = lg.foot
@@ -138,7 +156,8 @@ class Walker:
                 raise ModelError(f"{src}: {where}: a leg needs at least one segment (element names from thigh to foot)")
             for s in lg.segments:
                 if s not in elements:
-                    raise ModelError(f"{src}: {where}: unknown element {s!r}; elements are {sorted(elements)}")
+                    raise ModelError(f"{src}: {where}: unknown element {short_repr(s)}; elements are "
+                                     f"{names_repr(sorted(elements))}")
                 if s in seen_segments:
                     owner = seen_segments[s]
                     raise ModelError(f"{src}: {where}: element {s!r} is listed "
@@ -159,12 +178,21 @@ class Walker:
                 raise ModelError(f"{src}: {where}: the node {foot_node!r} of foot {lg.foot!r} is a node of none of "
                                  f"the leg's segments {list(lg.segments)}; list the leg's elements down to its foot")
         if not isinstance(self.hip_node, str) or self.hip_node not in model.nodes:
-            raise ModelError(f"{src}: walker.hip_node: unknown node {self.hip_node!r}; nodes are {model.nodes}")
+            raise ModelError(f"{src}: walker.hip_node: unknown node {short_repr(self.hip_node)}; nodes are "
+                             f"{names_repr(model.nodes)}")
+        for lg in self.legs:
+            if not leg_carries_inertia(lg, model, self.hip_node):
+                raise ModelError(f"{src}: walker.legs.{lg.foot}: the leg's elements {list(lg.segments)} carry no mass "
+                                 "or inertia (m = J = 0, and no point mass on their nodes): its equations are "
+                                 "singular while it swings; give one of them m > 0 or J > 0")
         if not _positive(self.leg_length_m):
-            raise ModelError(f"{src}: walker.leg_length_m = {self.leg_length_m!r} must be a positive finite number "
-                             "(the leg length [m], hip to foot)")
+            raise ModelError(f"{src}: walker.leg_length_m = {short_repr(self.leg_length_m)} must be a positive finite "
+                             "number (the leg length [m], hip to foot)")
+        if self.leg_length_m > MAX_PARAMETER:
+            raise ModelError(f"{src}: walker.leg_length_m = {self.leg_length_m!r} is out of range; model parameters "
+                             f"lie within ±{MAX_PARAMETER:g} (SI units)")
         if not isinstance(self.symmetric, bool):
-            raise ModelError(f"{src}: walker.symmetric = {self.symmetric!r} must be true or false")
+            raise ModelError(f"{src}: walker.symmetric = {short_repr(self.symmetric)} must be true or false")
         if self.symmetric and (len(self.legs) != 2 or len(self.legs[0].segments) != len(self.legs[1].segments)):
             raise ModelError(f"{src}: walker.symmetric: true needs two legs of as many segments each; legs are "
                              f"{ {lg.foot: list(lg.segments) for lg in self.legs} }")
@@ -175,10 +203,12 @@ class Walker:
         for name in self.torque_actuators:
             if name not in torques:
                 what = "a force actuator" if name in {a.name for a in model.actuators} else "not an actuator"
-                raise ModelError(f"{src}: walker.torque_actuators: {name!r} is {what}; torque actuators are {torques}")
+                raise ModelError(f"{src}: walker.torque_actuators: {short_repr(name)} is {what}; torque actuators are "
+                                 f"{names_repr(torques)}")
         if len(set(self.torque_actuators)) != len(self.torque_actuators):
             raise ModelError(f"{src}: walker.torque_actuators {list(self.torque_actuators)} lists an actuator twice")
         for key in ("body_mass_kg", "height_m"):
             v = getattr(self, key)
-            if v is not None and not _positive(v):
-                raise ModelError(f"{src}: walker.{key} = {v!r} must be a positive finite number, or left out")
+            if v is not None and not (_positive(v) and v <= MAX_PARAMETER):
+                raise ModelError(f"{src}: walker.{key} = {short_repr(v)} must be a positive finite number of at most "
+                                 f"{MAX_PARAMETER:g}, or left out")
