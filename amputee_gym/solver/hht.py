@@ -23,7 +23,11 @@ and the Newton block becomes ``M_{n+1} − α/(1+α) M_n + γ h Ct + β h² (Kt 
 
 from __future__ import annotations
 
+import math
+import numbers
+import reprlib
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -43,7 +47,60 @@ class SolverError(RuntimeError):
         )
 
 
+class SingularSystemError(SolverError):
+    """The equations of motion cannot be solved: their matrix is singular, because
+    coordinates have no inertia and no constraint holds them (a massless body that no
+    pin holds). Names the coordinates and the elements that carry them."""
+
+    def __init__(self, what: str, coordinates: list[str], elements: list[str], active: list[str]):
+        self.t, self.h, self.residual = float("nan"), 0.0, float("inf")
+        self.coordinates, self.elements = coordinates, elements
+        RuntimeError.__init__(
+            self, f"{what}: the equations of motion are singular: the coordinates {coordinates} have no inertia and "
+                  f"nothing holds them with {active or 'no pin or constraint'} active; give the elements that carry "
+                  f"them ({', '.join(elements) or 'none'}) a mass or an inertia (m > 0 or J > 0)")
+
+
 SIMPLIFIED_NEWTON_MIN = 40  # unknowns; measured in docs/performance.md
+#: the most Newton iterations per step, and the most halvings of a step, a caller may
+#: ask for: beyond them a failing step costs minutes before it is reported
+MAX_NEWTON_ITER = 100
+MAX_STEP_CUTS = 30
+#: the loosest Newton tolerance [m, rad, or relative] a caller may ask for
+MAX_TOLERANCE = 1e-4
+_NEWTON_MODES = ("auto", "full", "simplified")
+_REPR = reprlib.Repr()
+_REPR.maxstring = _REPR.maxother = 40
+
+
+def setting_problem(name: str, value: Any) -> str | None:
+    """What is wrong with the value of the HHT setting ``name`` (None: nothing), as the
+    end of a sentence: "must be a whole number in [1, 100]", say."""
+    def number(v: Any) -> bool:
+        return isinstance(v, numbers.Real) and not isinstance(v, bool) and math.isfinite(v)
+
+    def whole(v: Any) -> bool:
+        return isinstance(v, numbers.Integral) and not isinstance(v, bool)
+
+    if name == "alpha":
+        ok = number(value) and -1.0 / 3.0 - 1e-12 <= value <= 0.0
+        return None if ok else "must be a number in [-1/3, 0]"
+    if name in ("tol_q", "tol_h", "tol_r", "event_tol"):
+        return None if number(value) and 0 < value <= MAX_TOLERANCE else f"must be a number in (0, {MAX_TOLERANCE:g}]"
+    if name == "max_iter":
+        return None if whole(value) and 1 <= value <= MAX_NEWTON_ITER else \
+            f"must be a whole number in [1, {MAX_NEWTON_ITER}]"
+    if name == "max_cuts":
+        return None if whole(value) and 0 <= value <= MAX_STEP_CUTS else f"must be a whole number in [0, {MAX_STEP_CUTS}]"
+    if name == "event_iter":
+        return None if whole(value) and 1 <= value <= MAX_NEWTON_ITER else \
+            f"must be a whole number in [1, {MAX_NEWTON_ITER}]"
+    if name == "newton":
+        return None if isinstance(value, str) and value in _NEWTON_MODES else \
+            "; valid: " + ", ".join(repr(m) for m in _NEWTON_MODES)
+    if name == "dt":
+        return None if number(value) and value > 0 else "s must be a positive number"
+    return None
 
 
 @dataclass
@@ -74,18 +131,19 @@ class Settings:
     newton: str = "auto"
 
     def __post_init__(self) -> None:
-        if self.newton not in ("auto", "full", "simplified"):
-            raise ValueError(f"newton = {self.newton!r}; valid: 'auto', 'full', 'simplified'")
-        if not (-1.0 / 3.0 - 1e-12 <= self.alpha <= 0.0):
-            raise ValueError(f"HHT alpha = {self.alpha} must lie in [-1/3, 0]")
-        if not (self.dt > 0 and np.isfinite(self.dt)):
-            raise ValueError(f"time step dt = {self.dt} s must be a positive number")
-        for k in ("tol_q", "tol_h", "tol_r", "event_tol"):
+        for k in ("newton", "alpha", "dt", "tol_q", "tol_h", "tol_r", "event_tol", "max_iter", "max_cuts",
+                  "event_iter"):
             v = getattr(self, k)
-            if not (v > 0 and np.isfinite(v)):
-                raise ValueError(f"{k} = {v} must be a positive number")
-        if self.max_iter < 1 or self.max_cuts < 0:
-            raise ValueError(f"max_iter = {self.max_iter} must be >= 1 and max_cuts = {self.max_cuts} >= 0")
+            problem = setting_problem(k, v)
+            if problem is None:
+                continue
+            if k == "newton":
+                raise ValueError(f"newton = {_REPR.repr(v)}{problem}")
+            if k == "alpha":
+                raise ValueError(f"HHT alpha = {_REPR.repr(v)} must lie in [-1/3, 0]")
+            if k == "dt":
+                raise ValueError(f"time step dt = {_REPR.repr(v)} {problem}")
+            raise ValueError(f"{k} = {_REPR.repr(v)} {problem}")
 
     def simplified_for(self, n_unknowns: int) -> bool:
         """Whether the compiled step runs simplified Newton on a system of this size."""

@@ -10,6 +10,7 @@ import numpy as np
 
 from ..equations.compiled import CompiledSystem
 from ..model.model import ModelError
+from .hht import SingularSystemError
 
 
 class CorrectorError(ModelError):
@@ -64,6 +65,23 @@ def project_velocities(cs: CompiledSystem, z: np.ndarray, qd_guess: np.ndarray, 
     return sol[:cs.n]
 
 
+def _solve_saddle(cs: CompiledSystem, K: np.ndarray, rhs: np.ndarray, rows: np.ndarray, what: str) -> np.ndarray:
+    """``K⁻¹ rhs`` for the saddle-point matrix ``[M Bᵀ; B 0]`` of the rows in force; a
+    singular ``K`` raises :class:`SingularSystemError` naming the coordinates of its null
+    space and the elements that carry them."""
+    try:
+        return np.linalg.solve(K, rhs)
+    except np.linalg.LinAlgError:
+        pass
+    _, sv, vt = np.linalg.svd(K)
+    null = np.abs(vt[-1][:cs.n])
+    coords = [cs.z_names[k] for k in np.flatnonzero(null > 0.1 * null.max(initial=0.0))] if null.max(initial=0) else []
+    nodes = {c.rsplit(".", 1)[0] for c in coords}
+    elements = [el.name for el in cs.model.elements if set(el.nodes) & nodes and {"m", "J"} & set(el.PARAMS)]
+    active = sorted({cs.rows[r][2] for r in rows if cs.rows[r][1] != "perm"})
+    raise SingularSystemError(f"{cs.model.source}: {what}", coords, elements, active)
+
+
 def consistent_accelerations(cs: CompiledSystem, z: np.ndarray, zd: np.ndarray, p: np.ndarray,
                              rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """q̈ and λ from ``[M Bᵀ; B 0][q̈; λ] = [−f; −Ḃq̇]`` (λ zero on inactive rows)."""
@@ -87,7 +105,7 @@ def consistent_accelerations(cs: CompiledSystem, z: np.ndarray, zd: np.ndarray, 
     K[:n, :n] = M
     K[:n, n:] = Br.T
     K[n:, :n] = Br
-    sol = np.linalg.solve(K, np.concatenate([-f, -gamma]))
+    sol = _solve_saddle(cs, K, np.concatenate([-f, -gamma]), rows, "the accelerations of a state")
     lam = np.zeros(cs.m)
     lam[rows] = sol[n:]
     return sol[:n], lam
@@ -110,5 +128,5 @@ def plastic_impact(cs: CompiledSystem, z: np.ndarray, zd_minus: np.ndarray, p: n
     K[:n, :n] = M
     K[:n, n:] = Br.T
     K[n:, :n] = Br
-    sol = np.linalg.solve(K, np.concatenate([M @ zd_minus, np.zeros(na)]))
+    sol = _solve_saddle(cs, K, np.concatenate([M @ zd_minus, np.zeros(na)]), rows, "an impact")
     return sol[:n], sol[n:]
