@@ -135,8 +135,10 @@ def test_mutated_nested_fields_raise_only_model_errors(section, idx, field, valu
 
 def test_huge_torque_and_tiny_step_limit_end_the_episode_cleanly():
     from amputee_gym.env import AmputeeWalkEnv
+    from amputee_gym.env.actions import MAX_HIP_TORQUE_NM
 
-    env = AmputeeWalkEnv(action_mode="hip", max_hip_torque=1e5, solver={"max_iter": 2, "max_cuts": 1})
+    # the largest hip torque the env accepts, with a Newton that gives up early
+    env = AmputeeWalkEnv(action_mode="hip", max_hip_torque=MAX_HIP_TORQUE_NM, solver={"max_iter": 2, "max_cuts": 1})
     obs, _ = env.reset(seed=0)
     ended = None
     for _ in range(200):

@@ -21,6 +21,14 @@ if TYPE_CHECKING:
     from ..model.model import Model
 
 
+#: the largest ``max_hip_torque`` [N·m]: several times a person's peak hip torque
+#: (about 150 N·m for 75 kg); larger torques only drive the solver out of its range
+MAX_HIP_TORQUE_NM = 1000.0
+#: the largest upper ``damping_bounds`` [N·s/m] (the shipped hydraulic has 50; an
+#: Otto Bock cylinder's range ends near 3000)
+MAX_DAMPING_NS_M = 1e5
+
+
 def hydraulic_elements(model: "Model") -> list:
     """The model's elements whose dissipation is the prosthesis's hydraulic channel
     (each has the runtime parameters ``<name>.c_flex`` and ``<name>.c_ext`` [N·s/m])."""
@@ -78,8 +86,12 @@ class HipTorque(ActionMode):
                              "action mode with 'hip' needs one")
         mt = options.get("max_hip_torque")
         mt = hip.limit if mt is None else mt
-        if isinstance(mt, bool) or not isinstance(mt, (int, float)) or not (math.isfinite(mt) and mt > 0):
-            raise ValueError(f"max_hip_torque={mt!r} (N m) must be a positive finite number")
+        if isinstance(mt, bool) or not isinstance(mt, (int, float)) or not (
+                math.isfinite(mt) and 0 < mt <= MAX_HIP_TORQUE_NM):
+            import reprlib
+
+            raise ValueError(f"max_hip_torque={reprlib.repr(mt)} (N m) must be a positive finite number of at most "
+                             f"{MAX_HIP_TORQUE_NM:g}")
         return cls(hip.name, cs.param(f"{hip.name}.u"), float(mt))
 
     def apply(self, a, p):

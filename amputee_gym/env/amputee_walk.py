@@ -10,6 +10,7 @@ physics depends on; the env adds its episode's bookkeeping (:class:`Episode`).
 from __future__ import annotations
 
 import math
+import reprlib
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -18,17 +19,17 @@ import numpy as np
 from gymnasium import spaces
 from threadpoolctl import threadpool_limits
 
-from ..equations.compiled import compile_model
+from ..equations.compiled import FORMULATIONS, compile_model
 from ..model.loader import load_model
-from ..solver.hht import Settings, SolverError
+from ..solver.hht import Settings, SolverError, active_rows, setting_problem
 from ..solver.simulator import Simulator
 from ..solver.state import State
 from ..walkers.falls import FALL_HEIGHT, MAX_KNEE_FLEXION_RAD
 from ..walkers.momentum import angular_momentum
-from .actions import ACTION_MODES, Damping, HipTorque, build_action_mode, hydraulic_elements
+from .actions import ACTION_MODES, MAX_DAMPING_NS_M, Damping, HipTorque, build_action_mode, hydraulic_elements
 from .observations import ObservationLayout
 from .rewards import RENAMED_KEYWORDS, Reward, StepOutcome, resolve_weights
-from .termination import env_fall_check
+from .termination import check_fall_limits, env_fall_check
 
 #: the registered action modes' names
 MODES = tuple(ACTION_MODES)
@@ -37,6 +38,20 @@ SOLVER_OPTIONS = ("alpha", "tol_q", "tol_h", "tol_r", "max_iter", "max_cuts", "n
 #: keys of ``randomize`` and what each scales by U(1 ± value)
 RANDOMIZE_KEYS = {"hat_mass": "the trunk's mass", "foot_mass": "the feet's masses",
                   "damping": "the hydraulic's nominal c_flex and c_ext"}
+#: the simulator time steps an env accepts [s]: finer is slow, coarser is garbage
+SIM_DT_RANGE_S = (1e-5, 1e-2)
+#: the longest control step [s] (50 steps a second is the default)
+MAX_CONTROL_DT_S = 1.0
+#: a start state whose constraints are off by more than this [m, rad] is refused
+STATE_CONSTRAINT_TOL = 1e-6
+_REPR = reprlib.Repr()
+_REPR.maxstring = _REPR.maxother = 40
+_REPR.maxlist = _REPR.maxtuple = _REPR.maxdict = 6
+
+
+def _short(v: Any) -> str:
+    """A bounded ``repr(v)`` for messages."""
+    return _REPR.repr(v)
 
 
 @dataclass
@@ -139,7 +154,9 @@ class AmputeeWalkEnv(gym.Env):
     ``reset(seed=…)`` starts from the model's placed start (its stable passive cycle on
     its own slope) with ``reset_noise_scale`` noise; ``reset(options={"state": s})``
     starts from the simulator state ``s`` instead (a gait's section state, say, as the
-    ``powered_gait`` baseline of ``train/evaluate.py`` does), with the same noise.
+    ``powered_gait`` baseline of ``train/evaluate.py`` does), with the same noise. ``s``
+    must be a state of this model: arrays of its sizes, finite numbers, known names in
+    its active set, one foot pinned, its constraints met to :data:`STATE_CONSTRAINT_TOL`.
 
     ## Episode end
 
@@ -153,17 +170,24 @@ class AmputeeWalkEnv(gym.Env):
     ## Arguments
 
     ``model`` (name or path), ``action_mode``, ``slope_deg`` (a number, or a
-    ``(low, high)`` range sampled per episode), ``control_dt`` [s], ``sim_dt`` [s],
-    ``reward_weights``, ``max_hip_torque`` [N·m], ``damping_bounds`` [N·s/m],
+    ``(low, high)`` range sampled per episode, within ±10°), ``control_dt`` [s] (at most
+    :data:`MAX_CONTROL_DT_S`, a whole number of ``sim_dt``), ``sim_dt`` [s] (within
+    :data:`SIM_DT_RANGE_S`), ``reward_weights`` (each in [0,
+    :data:`~.rewards.MAX_REWARD_WEIGHT`]), ``max_hip_torque`` [N·m] (in (0,
+    :data:`~.actions.MAX_HIP_TORQUE_NM`]), ``damping_bounds`` [N·s/m] (0 <= low < high <=
+    :data:`~.actions.MAX_DAMPING_NS_M`),
     ``reset_noise_scale`` (uniform noise on angles [rad] and rates [rad/s] of the start
     state; the passive cycle survives 0.003, half its episodes fall at 0.005),
     ``blas_threads`` (default 1: the process's BLAS thread pools are limited to one
     thread, which suits env worker processes; None leaves them alone), ``formulation``
     (``"reduced"``, the default, or ``"full"`` absolute coordinates), ``solver``
-    (overrides of the HHT settings: alpha, tolerances, max_iter, max_cuts, newton),
+    (overrides of the HHT settings: alpha, tolerances, max_iter, max_cuts, newton, each
+    within the ranges of :func:`~amputee_gym.solver.hht.setting_problem`),
     ``randomize`` (``{"hat_mass": 0.1}`` scales the trunk mass by U(1 ± 0.1), likewise
     ``foot_mass``; ``{"damping": 0.2}`` the nominal damping; each value in [0, 1)),
-    ``fall_height`` [leg lengths], ``max_knee_flexion`` [rad], ``render_mode``.
+    ``fall_height`` [leg lengths] (in (0, 1)), ``max_knee_flexion`` [rad] (in (0, π]),
+    ``render_mode``. Each bad argument raises ValueError (TypeError for an unknown
+    keyword) naming it and what would be valid.
 
     ## Version history
 
@@ -184,12 +208,19 @@ class AmputeeWalkEnv(gym.Env):
         for key in renamed:
             if key in RENAMED_KEYWORDS:
                 raise TypeError(f"{key!r} is now reward_weights={{{RENAMED_KEYWORDS[key]!r}: ...}}")
-            raise TypeError(f"AmputeeWalkEnv got an unexpected keyword argument {key!r}")
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode={render_mode!r}; valid: {self.metadata['render_modes']} or None")
+            raise TypeError(f"AmputeeWalkEnv got an unexpected keyword argument {_short(key)}")
+        if render_mode is not None and (not isinstance(render_mode, str)
+                                        or render_mode not in self.metadata["render_modes"]):
+            raise ValueError(f"render_mode={_short(render_mode)}; valid: {self.metadata['render_modes']} or None")
         for name, v in (("control_dt", control_dt), ("sim_dt", sim_dt)):
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v > 0):
-                raise ValueError(f"{name}={v!r} s must be a positive finite number")
+                raise ValueError(f"{name}={_short(v)} s must be a positive finite number")
+        lo, hi = SIM_DT_RANGE_S
+        if not lo <= sim_dt <= hi:
+            raise ValueError(f"sim_dt={sim_dt!r} s must lie in [{lo:g}, {hi:g}] s (the simulator's time step)")
+        if control_dt > MAX_CONTROL_DT_S:
+            raise ValueError(f"control_dt={control_dt!r} s must be a positive finite number of at most "
+                             f"{MAX_CONTROL_DT_S:g} s (the time between actions)")
         if control_dt < sim_dt:
             raise ValueError(f"control_dt={control_dt} s and sim_dt={sim_dt} s must satisfy control_dt >= sim_dt")
         n_sub = control_dt / sim_dt
@@ -197,25 +228,29 @@ class AmputeeWalkEnv(gym.Env):
             raise ValueError(f"control_dt={control_dt} s must be a whole number of sim_dt={sim_dt} s steps")
         damping_bounds = _check_damping_bounds(damping_bounds)
         if blas_threads is not None:
-            if isinstance(blas_threads, bool) or not isinstance(blas_threads, int) or blas_threads < 1:
-                raise ValueError(f"blas_threads={blas_threads!r} must be an integer >= 1, or None to leave BLAS "
-                                 "alone")
+            if isinstance(blas_threads, bool) or not isinstance(blas_threads, int) or not 1 <= blas_threads <= 1024:
+                raise ValueError(f"blas_threads={_short(blas_threads)} must be an integer >= 1, or None to leave "
+                                 "BLAS alone")
             # the event solves are small dense systems; BLAS threads only contend with the
             # other env workers. Process-wide, as every thread limit is.
             threadpool_limits(limits=int(blas_threads), user_api="blas")
         self.reward = Reward(resolve_weights(reward_weights))
         self.reset_noise_scale = _check_noise_scale(reset_noise_scale)
         self.randomize = _check_randomize(randomize)
+        extra = _check_solver(solver)
+        check_fall_limits(fall_height, max_knee_flexion)
+        if not isinstance(formulation, str) or formulation not in FORMULATIONS:
+            raise ValueError(f"formulation={_short(formulation)}; valid: {FORMULATIONS}")
+        if not isinstance(action_mode, str) or action_mode not in ACTION_MODES:
+            raise ValueError(f"action_mode={_short(action_mode)}; valid: {tuple(ACTION_MODES)}")
+        if slope_deg is not None:
+            _check_slope(slope_deg, 0.0)
         self.model = load_model(model)
         self.model_name = self.model.name
         if self.model.walker is None:
             raise ValueError(f"model {self.model.name!r} has no walker: section (legs, feet, hip); AmputeeWalk "
                              "needs a walker model")
         self.cs = compile_model(self.model, formulation)
-        extra = dict(solver or {})
-        bad = set(extra) - set(SOLVER_OPTIONS)
-        if bad:
-            raise ValueError(f"solver settings {sorted(bad)} unknown; valid: {', '.join(SOLVER_OPTIONS)}")
         self.sim = Simulator(self.cs, Settings(dt=sim_dt, **extra))
         self.control_dt = float(control_dt)
         self.n_substeps = int(round(n_sub))
@@ -275,12 +310,24 @@ class AmputeeWalkEnv(gym.Env):
         part = self.actions.part(Damping)
         if part is None:
             raise ValueError(f"action_mode {self.action_mode!r} sets no damping; valid: modes with 'damping'")
+        lo, hi = self.damping_bounds
+        for name, c in (("c_flex", c_flex), ("c_ext", c_ext)):
+            if not (_is_number(c) and lo <= c <= hi):
+                raise ValueError(f"damping_action: {name} = {_short(c)} N s/m must be a finite number in "
+                                 f"[{lo:g}, {hi:g}] (damping_bounds)")
         a = self.nominal_action()
         a[part[1]:part[1] + 2] = part[0].action_of(c_flex, c_ext)
         return a
 
     def _apply_action(self, action: np.ndarray, p: np.ndarray) -> None:
-        a = np.asarray(action, dtype=np.float64).reshape(-1)
+        try:
+            a = np.asarray(action) if not isinstance(action, np.ndarray) else action
+        except (TypeError, ValueError):  # a ragged nesting of lists
+            a = np.empty(0, dtype=object)
+        if a.dtype.kind not in "fiu":  # strings, objects, None, booleans, complex numbers
+            raise ValueError(f"action {_short(action)} is not an array of numbers; {self.action_mode!r} mode needs "
+                             f"{self.action_space.shape[0]} finite number(s) in [-1, 1]")
+        a = a.astype(np.float64, copy=False).reshape(-1)
         if a.shape != self.action_space.shape:
             raise ValueError(f"action has shape {a.shape}; {self.action_mode!r} mode needs {self.action_space.shape}")
         vals = a.tolist()  # at most 3 numbers: Python arithmetic beats numpy's per-call cost
@@ -344,28 +391,75 @@ class AmputeeWalkEnv(gym.Env):
                         p[i] = cs.param_defaults[i] * rng.uniform(1 - scale, 1 + scale)
 
     def _start_from(self, options: dict | None) -> State:
+        if options is None:
+            return self._base_state
+        if not isinstance(options, dict):
+            raise ValueError(f"reset options={_short(options)} must be a mapping (e.g. {{'state': s}}) or None; "
+                             "valid key: 'state'")
         if not options:
             return self._base_state
         unknown = set(options) - {"state"}
         if unknown:
-            raise ValueError(f"reset options {sorted(unknown)} unknown; valid: 'state' (a simulator State)")
+            raise ValueError(f"reset options {_short(sorted(unknown, key=repr))} unknown; valid: 'state' (a "
+                             "simulator State)")
         s = options["state"]
         if not isinstance(s, State):
             raise ValueError(f"reset option 'state' is a {type(s).__name__}; give a simulator State "
                              "(amputee_gym.solver.state.State) of this env's model")
-        if s.z.shape != (self.cs.n,) or s.p.shape != self.cs.param_defaults.shape:
-            raise ValueError(f"reset option 'state' has {s.z.size} coordinates and {s.p.size} parameters; the "
-                             f"env's model {self.model_name!r} has {self.cs.n} and {self.cs.param_defaults.size}")
-        if not all(np.all(np.isfinite(a)) for a in (s.z, s.zd, s.p)):
-            raise ValueError("reset option 'state' has non-finite coordinates, rates or parameters")
+        self._check_state(s, "reset option 'state'", consistent=True)
         pinned = [f.name for f in self._feet if f.name in s.active]
         if len(pinned) != 1:
             raise ValueError(f"reset option 'state' has feet {pinned} pinned; an episode starts in single stance")
         return s
 
+    def _check_state(self, s: State, what: str, consistent: bool) -> None:
+        """Refuse a simulator state that is not one of this env's model: arrays of the
+        wrong shape or type, non-finite numbers, unknown names in the active set, and
+        (``consistent``) positions off their constraints."""
+        cs = self.cs
+        for name in ("z", "p"):
+            if not isinstance(getattr(s, name), np.ndarray):
+                raise ValueError(f"{what}: {name} is a {type(getattr(s, name)).__name__}; the env's model "
+                                 f"{self.model_name!r} needs float arrays")
+        if s.z.shape != (cs.n,) or s.p.shape != cs.param_defaults.shape:
+            raise ValueError(f"{what} has {s.z.size} coordinates and {s.p.size} parameters; the env's model "
+                             f"{self.model_name!r} has {cs.n} and {cs.param_defaults.size}")
+        for name, n in (("z", cs.n), ("zd", cs.n), ("zdd", cs.n), ("lam", cs.m), ("p", cs.param_defaults.size)):
+            a = getattr(s, name)
+            if not isinstance(a, np.ndarray):
+                raise ValueError(f"{what}: {name} is a {type(a).__name__}; the env's model {self.model_name!r} needs "
+                                 f"float arrays of shape ({n},)")
+            if a.shape != (n,) or a.dtype.kind != "f":
+                raise ValueError(f"{what}: {name} has shape {a.shape} and dtype {a.dtype}; the env's model "
+                                 f"{self.model_name!r} needs float arrays of shape ({n},)")
+        if not all(np.all(np.isfinite(a)) for a in (s.z, s.zd, s.zdd, s.lam, s.p)):
+            raise ValueError(f"{what} has non-finite coordinates, rates or parameters; every coordinate, rate, "
+                             "multiplier and parameter must be a finite number")
+        if not _is_number(s.t):
+            raise ValueError(f"{what}: t = {_short(s.t)} s must be a finite number")
+        valid = {p.name for p in self.model.pins} | {u.name for u in self.model.unilateral}
+        unknown = sorted(str(a) for a in s.active if a not in valid) if isinstance(s.active, frozenset) else None
+        if unknown is None:
+            raise ValueError(f"{what}: active is a {type(s.active).__name__}; give a frozenset of names from "
+                             f"{sorted(valid)}")
+        if unknown:
+            raise ValueError(f"{what}: active names {_short(unknown)} unknown; valid: {sorted(valid)}")
+        if consistent:
+            rows = active_rows(cs, s.active)
+            cs.evaluate(s.z, s.zd, np.zeros(cs.n), np.zeros(cs.m), s.p)
+            h = np.abs(cs.h[rows]) if len(rows) else np.zeros(0)
+            worst = float(h.max(initial=0.0))
+            if not worst <= STATE_CONSTRAINT_TOL:
+                label = cs.rows[rows[int(np.argmax(h))]][0]
+                raise ValueError(f"{what} violates its constraints (|h| = {worst:.3g} on row {label}, more than "
+                                 f"{STATE_CONSTRAINT_TOL:g}); give a consistent state (the env's sim.get_state(), "
+                                 "or a gait's section state)")
+
     def gravity_lead_m(self) -> float:
         """−M_g/(m g) [m] about the single stance foot (0 in double support or flight)."""
         s = self.sim.state
+        if s is None:
+            raise RuntimeError("call reset() before gravity_lead_m()")
         pinned = [f for f in self._feet if f.name in s.active]
         if len(pinned) != 1:
             return 0.0
@@ -453,9 +547,11 @@ class AmputeeWalkEnv(gym.Env):
         if solver_error is not None:
             info["sim_failure"] = solver_error
         obs = self._obs()
-        if not np.all(np.isfinite(obs)):
+        if not (np.all(np.isfinite(obs)) and math.isfinite(reward)):
             info["termination"] = "non-finite state"
             obs = np.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0)
+            reward = 0.0
+            info["reward_terms"] = {k: (v if math.isfinite(v) else 0.0) for k, v in terms.items()}
             terminated = True
         if self.render_mode == "human":
             self.render()
@@ -476,13 +572,19 @@ class AmputeeWalkEnv(gym.Env):
                 and isinstance(state.get("episode"), Episode)):
             raise ValueError("set_state takes the dictionary that get_state returns")
         s = state["sim"]
-        if s.z.shape != (self.cs.n,) or s.p.shape != self.cs.param_defaults.shape:
-            raise ValueError(f"the state has {s.z.size} coordinates and {s.p.size} parameters; the env's model "
-                             f"{self.model_name!r} has {self.cs.n} and {self.cs.param_defaults.size}")
+        self._check_state(s, "set_state: the state", consistent=False)
+        last = state.get("last_action", self.last_action)
+        try:
+            last = np.array(last, dtype=np.float64)
+        except (TypeError, ValueError):
+            last = None
+        if last is None or last.shape != self.action_space.shape or not np.all(np.isfinite(last)):
+            raise ValueError(f"set_state: last_action {_short(state.get('last_action'))} must be "
+                             f"{self.action_space.shape[0]} finite number(s) (the action of the step before)")
         self.sim.set_state(s)
         self._events_seen = 0
         self.episode = replace(state["episode"])
-        self.last_action = np.array(state.get("last_action", self.last_action), dtype=np.float64)
+        self.last_action = last
         return self._obs()
 
     def __getstate__(self) -> dict[str, Any]:
@@ -503,6 +605,8 @@ class AmputeeWalkEnv(gym.Env):
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
             return None
+        if self.sim.state is None:
+            raise RuntimeError("call reset() before render()")
         from .render import draw_walker
 
         img = draw_walker(self.model, self.cs, self.sim.state, self.slope)
@@ -529,17 +633,36 @@ def _is_number(v: Any) -> bool:
 
 
 def _check_damping_bounds(bounds: Any) -> tuple[float, float]:
-    """``damping_bounds`` [N·s/m]: two finite numbers with 0 <= low < high."""
+    """``damping_bounds`` [N·s/m]: two finite numbers with 0 <= low < high <= :data:`MAX_DAMPING_NS_M`."""
     if not (isinstance(bounds, (tuple, list)) and len(bounds) == 2 and all(_is_number(b) for b in bounds)
-            and 0 <= bounds[0] < bounds[1]):
-        raise ValueError(f"damping_bounds={bounds!r} must be two finite numbers with 0 <= low < high (N s/m)")
+            and 0 <= bounds[0] < bounds[1] <= MAX_DAMPING_NS_M):
+        raise ValueError(f"damping_bounds={_short(bounds)} must be two finite numbers with 0 <= low < high <= "
+                         f"{MAX_DAMPING_NS_M:g} (N s/m)")
     return float(bounds[0]), float(bounds[1])
+
+
+def _check_solver(solver: Any) -> dict[str, Any]:
+    """``solver``: None or a mapping of :data:`SOLVER_OPTIONS` to values in their ranges."""
+    if solver is None:
+        return {}
+    if not isinstance(solver, dict):
+        raise ValueError(f"solver={_short(solver)} must be a mapping of HHT settings; valid keys: "
+                         f"{', '.join(SOLVER_OPTIONS)}")
+    bad = [k for k in solver if k not in SOLVER_OPTIONS]
+    if bad:
+        raise ValueError(f"solver settings {_short(sorted(map(str, bad)))} unknown; valid: {', '.join(SOLVER_OPTIONS)}")
+    for k, v in solver.items():
+        problem = setting_problem(k, v)
+        if problem is not None:
+            sep = "" if problem.startswith(";") else " "
+            raise ValueError(f"solver[{k!r}] = {_short(v)}{sep}{problem}")
+    return dict(solver)
 
 
 def _check_noise_scale(scale: Any) -> float:
     """``reset_noise_scale`` [rad, rad/s]: a finite number in [0, 0.5]."""
     if not (_is_number(scale) and 0 <= scale <= 0.5):
-        raise ValueError(f"reset_noise_scale={scale!r} must be a number in [0, 0.5] (rad and rad/s; 0 turns the "
+        raise ValueError(f"reset_noise_scale={_short(scale)} must be a number in [0, 0.5] (rad and rad/s; 0 turns the "
                          "noise off)")
     return float(scale)
 
@@ -549,12 +672,12 @@ def _check_randomize(randomize: Any) -> dict[str, float]:
     if randomize is None:
         return {}
     if not isinstance(randomize, dict):
-        raise ValueError(f"randomize={randomize!r} must be a mapping of {list(RANDOMIZE_KEYS)} to fractions")
+        raise ValueError(f"randomize={_short(randomize)} must be a mapping of {list(RANDOMIZE_KEYS)} to fractions")
     for k, v in randomize.items():
         if k not in RANDOMIZE_KEYS:
-            raise ValueError(f"randomize key {k!r}; valid: {', '.join(repr(x) for x in RANDOMIZE_KEYS)}")
+            raise ValueError(f"randomize key {_short(k)}; valid: {', '.join(repr(x) for x in RANDOMIZE_KEYS)}")
         if not (_is_number(v) and 0 <= v < 1):
-            raise ValueError(f"randomize[{k!r}] = {v!r} must be a fraction in [0, 1): {RANDOMIZE_KEYS[k]} is "
+            raise ValueError(f"randomize[{k!r}] = {_short(v)} must be a fraction in [0, 1): {RANDOMIZE_KEYS[k]} is "
                              "scaled by U(1 - value, 1 + value), which must stay positive")
     return {k: float(v) for k, v in randomize.items()}
 
@@ -568,8 +691,8 @@ def _check_slope(slope_deg: Any, model_slope_rad: float) -> tuple[float, float]:
     elif isinstance(slope_deg, (tuple, list)) and len(slope_deg) == 2 and all(_is_number(x) for x in slope_deg):
         lo, hi = float(slope_deg[0]), float(slope_deg[1])
     else:
-        raise ValueError(f"slope_deg={slope_deg!r} must be a number of degrees, a (low, high) pair of them, or "
+        raise ValueError(f"slope_deg={_short(slope_deg)} must be a number of degrees, a (low, high) pair of them, or "
                          "None for the model's own slope")
     if not (-10 <= lo <= hi <= 10):
-        raise ValueError(f"slope_deg={slope_deg!r}: slopes must lie in [-10, 10] degrees, low <= high")
+        raise ValueError(f"slope_deg={_short(slope_deg)}: slopes must lie in [-10, 10] degrees, low <= high")
     return lo, hi

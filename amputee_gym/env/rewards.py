@@ -114,6 +114,9 @@ def lead(o: StepOutcome) -> float:
 
 
 DEFAULT_WEIGHTS = {name: t.default_weight for name, t in REWARD_TERMS.items()}
+#: the largest weight of a reward term: the terms are of order 1 per step, so a larger
+#: weight only scales the reward towards overflow
+MAX_REWARD_WEIGHT = 1e6
 
 #: keyword arguments of earlier releases -> their key in ``reward_weights``
 RENAMED_KEYWORDS = {"forward_reward_weight": "forward", "energy_cost_weight": "energy", "alive_bonus": "alive",
@@ -127,17 +130,28 @@ def resolve_weights(weights: dict[str, Any] | None) -> dict[str, float]:
     if weights is None:
         weights = {}
     if not isinstance(weights, dict):
-        raise ValueError(f"reward_weights={weights!r} must be a mapping of term name to weight; terms: "
+        raise ValueError(f"reward_weights={_short(weights)} must be a mapping of term name to weight; terms: "
                          f"{list(REWARD_TERMS)}")
     out = {name: t.default_weight for name, t in REWARD_TERMS.items()}
     for name, w in weights.items():
-        if name not in REWARD_TERMS:
-            raise ValueError(f"reward_weights: unknown term {name!r}; terms: {list(REWARD_TERMS)}")
-        if isinstance(w, bool) or not isinstance(w, (int, float)) or not (math.isfinite(w) and w >= 0):
-            raise ValueError(f"reward_weights[{name!r}] = {w!r} must be a finite number >= 0 "
-                             f"(the term's sign is built in; its unit is {REWARD_TERMS[name].unit})")
+        if not isinstance(name, str) or name not in REWARD_TERMS:
+            raise ValueError(f"reward_weights: unknown term {_short(name)}; terms: {list(REWARD_TERMS)}")
+        if isinstance(w, bool) or not isinstance(w, (int, float)) or not (
+                math.isfinite(w) and 0 <= w <= MAX_REWARD_WEIGHT):
+            raise ValueError(f"reward_weights[{name!r}] = {_short(w)} must be a finite number in "
+                             f"[0, {MAX_REWARD_WEIGHT:g}] (the term's sign is built in; its unit is "
+                             f"{REWARD_TERMS[name].unit})")
         out[name] = float(w)
     return out
+
+
+def _short(v: Any) -> str:
+    """A bounded ``repr(v)`` for messages."""
+    import reprlib
+
+    r = reprlib.Repr()
+    r.maxstring = r.maxother = 40
+    return r.repr(v)
 
 
 class Reward:

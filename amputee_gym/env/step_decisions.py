@@ -25,6 +25,8 @@ from .swing import HipSwing, SwingLaw
 #: ``decision`` values of a training config: one action per control step; one per
 #: walking step with the held steps' rewards summed; or averaged (see HeelStrikeDecisions)
 DECISIONS = ("control", "heel_strike", "heel_strike_mean")
+#: the most control steps one decision may be held (20 s at the default 0.02 s)
+MAX_HOLD = 1000
 
 
 def _heel_struck(info: dict[str, Any]) -> bool:
@@ -47,8 +49,8 @@ class HeelStrikeDecisions(gym.Wrapper):
 
     def __init__(self, env: gym.Env, max_hold: int = 100, mean: bool = False):
         super().__init__(env)
-        if not (isinstance(max_hold, int) and max_hold >= 1):
-            raise ValueError(f"max_hold={max_hold!r}: give a whole number of control steps >= 1")
+        if isinstance(max_hold, bool) or not isinstance(max_hold, int) or not 1 <= max_hold <= MAX_HOLD:
+            raise ValueError(f"max_hold={max_hold!r}: give a whole number of control steps in [1, {MAX_HOLD}]")
         self.max_hold = max_hold
         self.mean = bool(mean)
 
@@ -138,8 +140,14 @@ def swing_law(action: np.ndarray) -> SwingLaw:
 
 def swing_action(action: np.ndarray, obs: np.ndarray, swing: HipSwing, n_action: int) -> np.ndarray:
     """The env action (normalised hip torque, then damping) of a swing-law action."""
-    a = np.asarray(action, dtype=np.float64)
-    if a.shape != (n_action,):
-        raise ValueError(f"swing-law action has shape {a.shape}; expected ({n_action},)")
+    try:
+        a = np.asarray(action, dtype=np.float64)
+    except (TypeError, ValueError):
+        a = None
+    if a is None or a.shape != (n_action,) or not np.all(np.isfinite(a)):
+        import reprlib
+
+        raise ValueError(f"swing-law action {reprlib.repr(action)} must be {n_action} finite numbers in [-1, 1] "
+                         f"(the swing law's {len(SWING_PARAMS)} parameters, then the damping entries)")
     hip = swing.action_entry(obs, swing_law(a))
     return np.concatenate([[hip], np.clip(a[len(SWING_PARAMS):], -1.0, 1.0)]).astype(np.float32)

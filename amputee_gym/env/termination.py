@@ -21,13 +21,27 @@ from ..walkers.falls import FALL_HEIGHT, MAX_KNEE_FLEXION_RAD, FallCheck, FallLi
 
 
 def check_fall_limits(fall_height: Any, max_knee_flexion: Any) -> tuple[float, float]:
-    """The env's fall thresholds, checked: ``fall_height`` [leg lengths] in (0, 2],
-    ``max_knee_flexion`` [rad] in (0, π]."""
-    for name, v, hi, unit in (("fall_height", fall_height, 2.0, "leg lengths"),
-                              ("max_knee_flexion", max_knee_flexion, math.pi, "rad")):
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and 0 < v <= hi):
-            raise ValueError(f"{name}={v!r} ({unit}) must be a number in (0, {hi:g}]")
+    """The env's fall thresholds, checked: ``fall_height`` [leg lengths] in (0, 1) (the
+    hip of a walker with a foot on the ground is never a leg length high, so a fall
+    height of 1 or more would end every episode at its first step), ``max_knee_flexion``
+    [rad] in (0, π]."""
+    for name, v, hi, closed, unit in (("fall_height", fall_height, 1.0, False, "leg lengths"),
+                                      ("max_knee_flexion", max_knee_flexion, math.pi, True, "rad")):
+        ok = not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(v) and 0 < v and (
+            v <= hi if closed else v < hi)
+        if not ok:
+            interval = f"(0, {hi:g}]" if closed else f"(0, {hi:g})"
+            raise ValueError(f"{name}={_short(v)} ({unit}) must be a number in {interval}")
     return float(fall_height), float(max_knee_flexion)
+
+
+def _short(v: Any) -> str:
+    """A bounded ``repr(v)`` for messages."""
+    import reprlib
+
+    r = reprlib.Repr()
+    r.maxstring = r.maxother = 40
+    return r.repr(v)
 
 
 def env_fall_check(model, cs, fall_height: float = FALL_HEIGHT,
