@@ -7,6 +7,7 @@ import json
 import math
 import os
 import sys
+import tempfile
 import time
 from pathlib import Path
 from typing import Any
@@ -24,6 +25,14 @@ MAX_DURATION_S = 3600.0
 MAX_STEPS = 100_000
 #: a walk whose energy balance error exceeds this share of the energy that flowed is an error
 MAX_BALANCE_SHARE = 0.05
+#: the energy scale of that check never falls below this share of m g L (the walker's
+#: weight times its leg length [J]): a walk in which nothing dissipated (a fall at the
+#: first step, a few milliseconds) has round-off, not an error
+BALANCE_FLOOR_SHARE = 1e-4
+#: the most time steps one ``passive`` walk may take (``--duration`` / ``--dt``)
+MAX_TIME_STEPS = 10_000_000
+#: the most slopes of a ``--sweep``
+MAX_SWEEP_POINTS = 100
 
 
 def _number(text: str, option: str) -> float:
@@ -58,6 +67,20 @@ def _duration(text: str) -> float:
     return v
 
 
+def _sweep(text: str) -> tuple[float, float, int]:
+    try:
+        a, b, n = text.split(":")
+        start, stop, count = float(a), float(b), int(n)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--sweep {text!r}: expected START:STOP:N, slopes in degrees and N >= 2") \
+            from None
+    if not all(math.isfinite(v) and abs(v) <= 45 for v in (start, stop)):
+        raise argparse.ArgumentTypeError(f"--sweep {text!r}: slopes must be finite numbers within ±45 degrees")
+    if not 2 <= count <= MAX_SWEEP_POINTS:
+        raise argparse.ArgumentTypeError(f"--sweep {text!r}: N must be a whole number in [2, {MAX_SWEEP_POINTS}]")
+    return start, stop, count
+
+
 def _steps(text: str) -> int:
     try:
         v = int(text)
@@ -75,40 +98,99 @@ def _seconds(text: str) -> float:
     return v
 
 
-def check_output_file(path: str | None, option: str) -> None:
-    """Refuse, before any work, an output file that cannot be written: its folder
-    missing, or the path a directory (``-`` is standard output)."""
-    if path is None or path == "-":
+def _shown(path: str) -> str:
+    """A path as a message shows it: cut to 200 characters."""
+    return path if len(path) <= 200 else path[:200] + "..."
+
+
+def check_output_file(path: str | None, option: str, stdout_ok: bool = False) -> None:
+    """Refuse, before any work, an output file that cannot be written: an empty name,
+    a directory, a missing or unwritable folder, a folder in which no file can be
+    created (tried with a temporary file); ``-`` is standard output where ``stdout_ok``."""
+    if path is None or (path == "-" and stdout_ok):
         return
-    p = Path(path)
+    if path == "" or path == "-" or "\0" in path:
+        raise ModelError(f"{option} {_shown(repr(path))}: give a file name"
+                         + (", or - for standard output" if stdout_ok else ""))
+    try:
+        _check_output_file(Path(path), path, option)
+    except OSError as exc:  # a name too long for the file system, say
+        raise ModelError(f"{option} {_shown(path)}: cannot be a file name ({exc.strerror})") from None
+
+
+def _check_output_file(p: Path, path: str, option: str) -> None:
+    """:func:`check_output_file` for a path that is a file system name."""
     if p.is_dir():
         raise ModelError(f"{option} {path}: is a directory; give a file name")
     parent = p.parent if str(p.parent) else Path(".")
     if not parent.is_dir():
+        if parent.exists():
+            raise ModelError(f"{option} {path}: {parent} is not a folder")
         raise ModelError(f"{option} {path}: the folder {parent} does not exist")
     if not os.access(parent, os.W_OK):
         raise ModelError(f"{option} {path}: the folder {parent} is not writable")
+    if p.exists():
+        if p.is_file() and not os.access(p, os.W_OK):
+            raise ModelError(f"{option} {path}: the file is not writable")
+        return  # a file, or a device or pipe the user named (written to as it is)
+    try:
+        with tempfile.NamedTemporaryFile(dir=parent, prefix=".amputee-gym-probe-"):
+            pass
+    except OSError as exc:
+        raise ModelError(f"{option} {path}: cannot be written in {parent} ({exc.strerror})") from None
 
 
 def check_output_dir(path: str | None, option: str) -> None:
-    """Refuse, before any work, an output folder that cannot be created or written."""
+    """Create, before any work, an output folder, and refuse one that cannot be created
+    or written."""
     if path is None:
         return
+    if path == "" or "\0" in path:
+        raise ModelError(f"{option} {_shown(repr(path))}: give a folder name")
     p = Path(path)
-    if p.exists() and not p.is_dir():
+    try:
+        exists, is_dir = p.exists(), p.is_dir()
+    except OSError as exc:
+        raise ModelError(f"{option} {_shown(path)}: cannot be a folder name ({exc.strerror})") from None
+    if exists and not is_dir:
         raise ModelError(f"{option} {path}: exists and is not a directory")
-    existing = next((a for a in [p, *p.parents] if a.exists()), Path("."))
-    if not existing.is_dir() or not os.access(existing, os.W_OK):
-        raise ModelError(f"{option} {path}: cannot be created or written ({existing} is not a writable folder)")
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ModelError(f"{option} {path}: cannot be created ({exc.strerror})") from None
+    if not os.access(p, os.W_OK):
+        raise ModelError(f"{option} {path}: the folder is not writable")
 
 
-def _write_json(data: Any, dest: str) -> None:
-    text = json.dumps(data, indent=2)
+def _finite(data: Any) -> Any:
+    """``data`` with every non-finite float replaced by None (JSON has no NaN)."""
+    if isinstance(data, float):
+        return data if math.isfinite(data) else None
+    if isinstance(data, dict):
+        return {k: _finite(v) for k, v in data.items()}
+    if isinstance(data, (list, tuple)):
+        return [_finite(v) for v in data]
+    return data
+
+
+def _write_json(data: Any, dest: str) -> bool:
+    """Write ``data`` as strict JSON to ``dest`` (``-``: standard output). When the file
+    cannot be written, say so and print the JSON on standard output instead, so that
+    the result of the work is not lost; returns whether the file was written."""
+    text = json.dumps(_finite(data), indent=2, allow_nan=False)
     if dest == "-":
         print(text)
-    else:
-        Path(dest).write_text(text + "\n")
-        print(f"wrote {dest}", file=sys.stderr)
+        return True
+    try:
+        with open(dest, "w") as f:
+            f.write(text + "\n")
+    except OSError as exc:
+        print(f"amputee-gym: error: --json {dest}: cannot be written ({exc.strerror}); the summary follows on "
+              "standard output", file=sys.stderr)
+        print(text)
+        return False
+    print(f"wrote {dest}", file=sys.stderr)
+    return True
 
 
 def cmd_models(args: argparse.Namespace) -> int:
@@ -136,19 +218,22 @@ def cmd_passive(args: argparse.Namespace) -> int:
     from .solver import Settings, Simulator
     from .walkers.gait import gait_summary, walk
 
-    check_output_file(args.json, "--json")
+    check_output_file(args.json, "--json", stdout_ok=True)
     check_output_file(args.rerun, "--rerun")
-    check_output_dir(args.plots, "--plots")
     model, slope = _model_and_slope(args)
     if not model.feet:
         raise ModelError(f"{model.source}: model {model.name!r} has no feet; passive walking needs a walker model")
+    check_output_dir(args.plots, "--plots")
     sim = Simulator(model, Settings(dt=args.dt))
     sim.reset(slope=slope)
     logger = None
     if args.rerun:
         from .recording import RerunLogger
 
-        logger = RerunLogger(sim, path=args.rerun)
+        try:
+            logger = RerunLogger(sim, path=args.rerun)
+        except (OSError, RuntimeError) as exc:  # rerun reports a file it cannot create as a RuntimeError
+            raise ModelError(f"--rerun {args.rerun}: cannot be written ({exc})") from None
         logger.log_state()
     quiet = args.json == "-"
     out = sys.stderr if quiet else sys.stdout
@@ -169,8 +254,10 @@ def cmd_passive(args: argparse.Namespace) -> int:
 
     t0 = time.perf_counter()
     n_steps = args.steps if (args.steps is not None or args.duration is None) else None
-    res = walk(sim, n_steps=n_steps, duration=args.duration, on_step=on_step, on_sample=on_sample,
-               record=bool(args.plots))
+    # a walk of heel strikes ends at the latest after MAX_TIME_STEPS time steps
+    duration = args.duration if args.duration is not None else MAX_TIME_STEPS * args.dt
+    res = walk(sim, n_steps=n_steps, duration=duration, on_step=on_step, on_sample=on_sample,
+               record=args.plots is not None)
     wall = time.perf_counter() - t0
     if logger is not None:
         logger.log_state()
@@ -180,20 +267,32 @@ def cmd_passive(args: argparse.Namespace) -> int:
           f"({wall:.2f} s wall), {'FELL (' + res.reason + ')' if res.fell else 'no fall'}; "
           f"speed {summary['speed_m_s']:.3f} m/s, cost of transport {summary['cost_of_transport']:.4f}, "
           f"energy balance error {summary['energy_balance_error_J']:.2e} J, scuffs {res.scuffs}", file=out)
+    if res.reason == "duration" and args.duration is None:
+        print(f"amputee-gym: the walk stopped after {MAX_TIME_STEPS} time steps of --dt {args.dt:g} s "
+              f"(MAX_TIME_STEPS), before {args.steps} heel strikes", file=out)
     if args.rerun:
         print(f"wrote {args.rerun}; open it with: rerun {args.rerun}", file=out)
-    if args.plots:
+    written = True
+    if args.json:
+        written = _write_json(summary, args.json)
+    if args.plots is not None:
         from .recording.pictures import write_walk_pictures
 
-        for path in write_walk_pictures(sim, res, args.plots):
-            print(f"wrote {path}", file=out)
-    if args.json:
-        _write_json(summary, args.json)
+        try:
+            for path in write_walk_pictures(sim, res, args.plots):
+                print(f"wrote {path}", file=out)
+        except OSError as exc:
+            print(f"amputee-gym: error: --plots {args.plots}: cannot be written ({exc.strerror})", file=sys.stderr)
+            written = False
     if res.reason.startswith("solver"):
         print(f"amputee-gym: error: the walk stopped on a solver failure: {res.reason}", file=sys.stderr)
         return 1
+    if not written:
+        return 1
     flowed = res.impact_loss_J + res.dissipated_J + res.penalty_release_J + abs(res.actuator_work_J)
-    if abs(res.energy_balance_error_J) > MAX_BALANCE_SHARE * max(flowed, 1e-9) and res.duration_s > 0:
+    leg = model.walker.leg_length_m if model.walker is not None else 1.0
+    scale = max(flowed, BALANCE_FLOOR_SHARE * model.total_mass * model.gravity * leg)
+    if abs(res.energy_balance_error_J) > MAX_BALANCE_SHARE * scale and res.duration_s > 0:
         print(f"amputee-gym: error: the energy balance is off by {res.energy_balance_error_J:.3g} J against "
               f"{flowed:.3g} J dissipated and lost: the time step --dt {args.dt:g} s is too coarse for "
               f"{model.name!r}; try a smaller one (default 0.001 s)", file=sys.stderr)
@@ -201,23 +300,12 @@ def cmd_passive(args: argparse.Namespace) -> int:
     return 0
 
 
-def _parse_sweep(text: str) -> tuple[float, float, int]:
-    try:
-        a, b, n = text.split(":")
-        start, stop, count = float(a), float(b), int(n)
-    except ValueError:
-        raise ModelError(f"--sweep {text!r}: expected START:STOP:N, slopes in degrees and N >= 2") from None
-    if count < 2:
-        raise ModelError(f"--sweep {text!r}: N must be >= 2")
-    return start, stop, count
-
-
 def cmd_limit_cycle(args: argparse.Namespace) -> int:
     """Find the periodic gait by Newton shooting; optionally continue it over slopes."""
     from .solver import Settings, Simulator
     from .walkers.gait import find_limit_cycle, limit_cycle_summary
 
-    check_output_file(args.json, "--json")
+    check_output_file(args.json, "--json", stdout_ok=True)
     check_output_file(args.png, "--png")
     model, slope = _model_and_slope(args)
     if not model.feet:
@@ -227,16 +315,18 @@ def cmd_limit_cycle(args: argparse.Namespace) -> int:
     if args.sweep:
         from .walkers.sweep import slope_sweep
 
-        start, stop, n = _parse_sweep(args.sweep)
+        start, stop, n = args.sweep
         png = args.png or f"{model.name}_sweep.png"
+        json_out = args.json or f"{model.name}_sweep.json"
+        check_output_file(png, "--png")
+        check_output_file(json_out, "--json", stdout_ok=True)
         data = slope_sweep(sim, start, stop, n, png=png, progress=say)
-        _write_json(data, args.json or f"{model.name}_sweep.json")
-        return 0
+        return 0 if _write_json(data, json_out) else 1
     sim.reset(slope=slope)
     lc = find_limit_cycle(sim, start=None, progress=say)
     summary = limit_cycle_summary(sim, lc, slope)
-    if args.json:
-        _write_json(summary, args.json)
+    if args.json and not _write_json(summary, args.json):
+        return 1
     if args.json != "-":
         mods = ", ".join(f"{abs(complex(*m)):.4f}" for m in summary["floquet_multipliers"])
         print(f"{model.name}: period {lc.period_steps} step(s), {'stable' if lc.stable else 'UNSTABLE'}, "
@@ -248,10 +338,10 @@ def cmd_bench(args: argparse.Namespace) -> int:
     """Measure environment throughput (and Walker2d-v5's, when MuJoCo is installed)."""
     from .bench import run_bench
 
-    check_output_file(args.json, "--json")
+    check_output_file(args.json, "--json", stdout_ok=True)
     data = run_bench(args.seconds, quick=args.quick, progress=lambda m: print(f"[bench] {m}", file=sys.stderr))
-    if args.json:
-        _write_json(data, args.json)
+    if args.json and not _write_json(data, args.json):
+        return 1
     if args.json != "-":
         def f(v, fmt):
             return format(v, fmt) if v is not None else "-"
@@ -269,8 +359,22 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+class _Parser(argparse.ArgumentParser):
+    """An argument parser that also checks what no one option can: a ``passive`` walk
+    of ``--duration`` seconds at ``--dt`` within :data:`MAX_TIME_STEPS` time steps."""
+
+    def parse_known_args(self, args=None, namespace=None):  # noqa: D102 - argparse's
+        ns, extra = super().parse_known_args(args, namespace)
+        duration, dt = getattr(ns, "duration", None), getattr(ns, "dt", None)
+        if duration is not None and dt is not None and duration / dt > MAX_TIME_STEPS:
+            self.error(f"--duration {duration:g} s at --dt {dt:g} s is {duration / dt:.0f} time steps; at most "
+                       f"{MAX_TIME_STEPS} (MAX_TIME_STEPS): give a shorter duration or a larger step")
+        return ns, extra
+
+
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="amputee-gym", description=__doc__)
+    """The ``amputee-gym`` argument parser (its subcommands, options and their checks)."""
+    ap = _Parser(prog="amputee-gym", description=__doc__)
     ap.add_argument("--debug", action="store_true", help="show tracebacks of errors")
     sub = ap.add_subparsers(dest="command", required=True)
     p = sub.add_parser("models", help="list the models shipped in configs/models/")
@@ -292,7 +396,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--slope", type=_slope, default=None, help="slope in degrees (default: the model's)")
     p.add_argument("--dt", type=_dt, default=1e-3, help="time step in seconds (default 0.001)")
     p.add_argument("--json", default=None, metavar="FILE|-", help="write the result as JSON")
-    p.add_argument("--sweep", default=None, metavar="START:STOP:N", help="continue the cycle over slopes (degrees)")
+    p.add_argument("--sweep", type=_sweep, default=None, metavar="START:STOP:N",
+                   help=f"continue the cycle over slopes (degrees), N in [2, {MAX_SWEEP_POINTS}]")
     p.add_argument("--png", default=None, help="bifurcation diagram file for --sweep")
     p.set_defaults(func=cmd_limit_cycle)
 

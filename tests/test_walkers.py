@@ -96,7 +96,9 @@ def test_passive_json_to_stdout_and_bad_arguments(capsys):
     assert "give a number of heel strikes in [1, 100000]" in capsys.readouterr().err
     assert main(["passive", "pendulum"]) == 2
     assert "has no feet" in capsys.readouterr().err
-    assert main(["limit-cycle", "compass_gait", "--sweep", "3:4"]) == 2
+    with pytest.raises(SystemExit) as exc:  # checked while parsing, before the model is loaded
+        main(["limit-cycle", "compass_gait", "--sweep", "3:4"])
+    assert exc.value.code == 2
     assert "START:STOP:N" in capsys.readouterr().err
 
 
