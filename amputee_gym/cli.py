@@ -120,6 +120,7 @@ def check_output_file(path: str | None, option: str, stdout_ok: bool = False) ->
 
 def _check_output_file(p: Path, path: str, option: str) -> None:
     """:func:`check_output_file` for a path that is a file system name."""
+    path = _shown(path)
     if p.is_dir():
         raise ModelError(f"{option} {path}: is a directory; give a file name")
     parent = p.parent if str(p.parent) else Path(".")
@@ -152,6 +153,7 @@ def check_output_dir(path: str | None, option: str) -> None:
         exists, is_dir = p.exists(), p.is_dir()
     except OSError as exc:
         raise ModelError(f"{option} {_shown(path)}: cannot be a folder name ({exc.strerror})") from None
+    path = _shown(path)
     if exists and not is_dir:
         raise ModelError(f"{option} {path}: exists and is not a directory")
     try:

@@ -238,7 +238,7 @@ _TOP_KEYS = {
 def _num(src: str, where: str, key: Any, v: Any) -> float:
     """A finite number within ±:data:`~.model.MAX_PARAMETER` (within ±360 for a key
     ending in ``_deg``), as a float."""
-    key = short_repr(key) if not isinstance(key, str) else key
+    key = key if isinstance(key, str) and len(key) <= 100 else short_repr(key)  # a key from the file: bounded
     if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
         raise ModelError(f"{src}: {where}: {key} = {short_repr(v)} must be a finite number")
     if key.endswith("_deg") and abs(v) > 360.0:
@@ -371,8 +371,8 @@ def _walker(src: str, raw: Any, feet: Any, elements: list[Element], actuators: l
         legs.append(make_leg(labels.get(foot, foot_s), foot_s, segs, elements))
     for foot, label in labels.items():
         if foot not in legs_raw:
-            raise ModelError(f"{src}: feet: foot {short_repr(foot)} gives the leg label {label!r}, but walker.legs lists no "
-                             f"leg for it; legs are listed for {names_repr(sorted(map(str, legs_raw)))}")
+            raise ModelError(f"{src}: feet: foot {short_repr(foot)} gives the leg label {label!r}, but walker.legs "
+                             f"lists no leg for it; legs are listed for {names_repr(sorted(map(str, legs_raw)))}")
     hip = w.get("hip_node", default_hip_node(elements))
     torques = w.get("torque_actuators", [a.name for a in actuators if a.kind == "torque"])
     if not isinstance(torques, list) or not all(isinstance(x, str) for x in torques):
@@ -499,8 +499,8 @@ def model_from_dict(data: dict, source: str = "<memory>") -> Model:
     vels = {}
     for k, v in raw_vels.items():
         if not (isinstance(v, list) and len(v) == 2):
-            raise ModelError(f"{src}: placing.velocities.{short_repr(k) if not isinstance(k, str) else k}: expected "
-                             f"[vx, vy] in m/s, got {short_repr(v)}")
+            shown = k if isinstance(k, str) and len(k) <= 100 else short_repr(k)
+            raise ModelError(f"{src}: placing.velocities.{shown}: expected [vx, vy] in m/s, got {short_repr(v)}")
         vels[k] = (_num(src, "placing.velocities", k, v[0]), _num(src, "placing.velocities", k, v[1]))
     placing = Placing(ref_node=ref.get("node"),
                       ref_xy=(_num(src, "placing.ref", "x", ref.get("x", 0.0)), _num(src, "placing.ref", "y", ref.get("y", 0.0))),
@@ -606,7 +606,8 @@ def model_from_source_layout(data: dict, source: str = "<memory>") -> Model:
             return [0.0] * width
         if not 1 <= i <= len(m):
             raise ModelError(f"{src}: {where}: {key} row {i}; {key} has {len(m)} rows")
-        return [number(f"{key} row {i}", f"column {c + 1}", x) for c, x in enumerate((list(m[i - 1]) + [0.0] * width)[:width])]
+        padded = (list(m[i - 1]) + [0.0] * width)[:width]
+        return [number(f"{key} row {i}", f"column {c + 1}", x) for c, x in enumerate(padded)]
 
     codes = source_type_codes()
     letters = element_types()
@@ -655,15 +656,16 @@ def model_from_source_layout(data: dict, source: str = "<memory>") -> Model:
     for i, (n, dd, val) in enumerate(rows("fix", 3, "[node, dof, value]")):
         where = f"fix row {i + 1}"
         cd = dof(where, dd)
-        fix.append({"node": node(where, n), "coord": cd,
-                    **({"value_deg": number(where, "value", val)} if cd == "theta" else {"value": number(where, "value", val)})})
+        value = number(where, "value", val)
+        fix.append({"node": node(where, n), "coord": cd, **({"value_deg": value} if cd == "theta" else {"value": value})})
     fixin: dict[str, dict] = {}
     for i, row in enumerate(rows("fixin")):
         where = f"fixin row {i + 1}"
         if len(row) < 2:
             raise ModelError(f"{src}: {where}: has {len(row)} columns; the layout has [node, dof, ...]")
         nm = f"fixin{whole(where, 'node', row[0])}"
-        fixin.setdefault(nm, {"name": nm, "node": node(where, row[0]), "coords": []})["coords"].append(dof(where, row[1]))
+        block = fixin.setdefault(nm, {"name": nm, "node": node(where, row[0]), "coords": []})
+        block["coords"].append(dof(where, row[1]))
 
     def lin_terms(where: str, row: list) -> tuple[list[dict], bool]:
         terms = []

@@ -334,8 +334,9 @@ class Model:
                     raise ModelError(f"{src}: placing.chain[{i}]: to = {_short(st.to_node)} is not a node of element "
                                      f"{el.name!r} {list(el.nodes)}")
                 if st.to_node == st.from_node:
+                    others = [n for n in el.nodes if n != st.from_node]
                     raise ModelError(f"{src}: placing.chain[{i}]: to = {st.to_node!r} is the node it is placed from; "
-                                     f"give the element's other end, one of {[n for n in el.nodes if n != st.from_node]}")
+                                     f"give the element's other end, one of {others}")
         for el_name in pl.rates:
             if el_name not in names:
                 raise ModelError(f"{src}: placing.rates: unknown element {_short(el_name)}; elements are "

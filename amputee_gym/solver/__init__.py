@@ -5,5 +5,6 @@ from .simulator import Event, Simulator
 from .start import CorrectorError, consistent_accelerations, plastic_impact
 from .state import EnergyLedger, State
 
-__all__ = ["Settings", "SingularSystemError", "SolverError", "StepStats", "hht_step", "Event", "Simulator", "CorrectorError",
+__all__ = ["Settings", "SingularSystemError",
+           "SolverError", "StepStats", "hht_step", "Event", "Simulator", "CorrectorError",
            "consistent_accelerations", "plastic_impact", "EnergyLedger", "State"]

@@ -91,7 +91,8 @@ def setting_problem(name: str, value: Any) -> str | None:
         return None if whole(value) and 1 <= value <= MAX_NEWTON_ITER else \
             f"must be a whole number in [1, {MAX_NEWTON_ITER}]"
     if name == "max_cuts":
-        return None if whole(value) and 0 <= value <= MAX_STEP_CUTS else f"must be a whole number in [0, {MAX_STEP_CUTS}]"
+        return None if whole(value) and 0 <= value <= MAX_STEP_CUTS else \
+            f"must be a whole number in [0, {MAX_STEP_CUTS}]"
     if name == "event_iter":
         return None if whole(value) and 1 <= value <= MAX_NEWTON_ITER else \
             f"must be a whole number in [1, {MAX_NEWTON_ITER}]"
