@@ -43,7 +43,7 @@ from amputee_gym.model.model import MAX_ELEMENTS, MAX_NODES, MAX_PARAMETER, Mode
 from amputee_gym.solver.hht import SolverError
 
 ROOT = Path(__file__).resolve().parents[1]
-MODELS = ROOT / "configs" / "models"
+MODELS = ROOT / "amputee_gym" / "models"
 CG = yaml.safe_load((MODELS / "compass_gait.yaml").read_text())
 AW = yaml.safe_load((MODELS / "amputee_walker.yaml").read_text())
 SOURCE_DP = yaml.safe_load((ROOT / "configs" / "source_layout" / "double_pendulum.yaml").read_text())
@@ -506,9 +506,9 @@ def test_model_path(tmp_path, make, fragments):
 # ======================================================================================
 NAN, INF = float("nan"), float("inf")
 ENV_CASES = [
-    pytest.param({"forward_reward_weight": NAN}, TypeError, ["'forward_reward_weight' is now reward_weights="
+    pytest.param({"forward_reward_weight": NAN}, TypeError, ["'forward_reward_weight' is not an argument of AmputeeWalk-v0: the reward weights are reward_weights="
                                                              "{'forward': ...}"], id="old-forward-weight"),
-    pytest.param({"alive_bonus": INF}, TypeError, ["'alive_bonus' is now reward_weights={'alive': ...}"],
+    pytest.param({"alive_bonus": INF}, TypeError, ["the reward weights are reward_weights={'alive': ...}"],
                  id="old-alive-bonus"),
     pytest.param({"speed_bonus": 1}, TypeError, ["unexpected keyword argument 'speed_bonus'"], id="unknown-kwarg"),
     pytest.param({"reward_weights": {"forward": NAN}}, ValueError, ["reward_weights['forward'] = nan must be a finite"

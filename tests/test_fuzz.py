@@ -29,7 +29,7 @@ from amputee_gym.model.loader import model_from_dict
 from amputee_gym.model.model import ModelError
 
 ROOT = Path(__file__).resolve().parents[1]
-CG = yaml.safe_load((ROOT / "configs" / "models" / "compass_gait.yaml").read_text())
+CG = yaml.safe_load((ROOT / "amputee_gym" / "models" / "compass_gait.yaml").read_text())
 TRACEBACK = "Traceback (most recent call last)"
 
 # ======================================================================================
