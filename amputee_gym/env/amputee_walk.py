@@ -69,8 +69,11 @@ class Episode:
     heel_strikes: int = 0
     knee_events: int = 0
     stance_x: float = float("nan")
-    #: positive actuator work plus hydraulic dissipation [J], summed step by step
-    energy_spent: float = 0.0
+
+    @property
+    def energy_spent(self) -> float:
+        """Positive actuator work plus hydraulic dissipation [J]."""
+        return self.positive_work + self.hydraulic_work
 
 
 class AmputeeWalkEnv(gym.Env):
@@ -529,7 +532,6 @@ class AmputeeWalkEnv(gym.Env):
             leg_length_m=self._leg_length, step_lengths_m=step_lengths, impact_loss_J=impact_J,
             healthy=not (terminated and solver_error is None)))
         ep.distance += x1 - x0
-        ep.energy_spent += (pos_work + hyd)
         ep.positive_work += pos_work
         ep.hydraulic_work += hyd
         s = sim.state
