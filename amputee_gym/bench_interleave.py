@@ -91,6 +91,15 @@ for _name, _env, _mode in (("AmputeeWalk-v0 hip", "AmputeeWalk-v0", "hip"),
                   {"env_id": _env, "env_kwargs": dict(_OUR_KWARGS, action_mode=_mode, solver={"newton": "simplified"})},
                   description=f"{_name} with simplified Newton (solver={{'newton': 'simplified'}})")
 
+for _name, _env, _mode in (("AmputeeWalk-v0 hip", "AmputeeWalk-v0", "hip"),
+                           ("AmputeeWalkTrunk-v0 body", "AmputeeWalkTrunk-v0", "body")):
+    for _threads in (1, 2):
+        register_case(f"{_name}, BatchedVecEnv 8 envs, {_threads} thread{'s' if _threads > 1 else ''}",
+                      "batched_case", {"env_id": _env, "env_kwargs": dict(_OUR_KWARGS, action_mode=_mode),
+                                       "n_envs": 8, "threads": _threads},
+                      description=f"{_name}: 8 envs in one BatchedVecEnv, their compiled steps on {_threads} "
+                                  "C thread(s)")
+
 #: the cases run when none are named (the baseline's where a baseline tree is given)
 DEFAULT_CASES = (WALKER2D, HIP, TRUNK)
 

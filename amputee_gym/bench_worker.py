@@ -132,8 +132,63 @@ class FakeCase:
         return {"fake": True, "control_dt_s": self.dt}
 
 
+class BatchedCase:
+    """``n_envs`` envs of ``env_id`` in a :class:`~amputee_gym.env.batched_vec_env.BatchedVecEnv`
+    on ``threads`` C threads, under uniform random actions in ±``action_scale``; each
+    vector step counts ``n_envs`` env steps."""
+
+    def __init__(self, env_id: str, env_kwargs: dict | None = None, n_envs: int = 8, threads: int = 1,
+                 seed: int = 0, action_scale: float = 0.2):
+        import gymnasium as gym
+        import numpy as np
+
+        import amputee_gym  # noqa: F401  (registers the envs)
+        from amputee_gym.env.batched_vec_env import BatchedVecEnv
+
+        kw = dict(env_kwargs or {})
+        self.venv = BatchedVecEnv([lambda: gym.make(env_id, **kw) for _ in range(n_envs)], threads=threads)
+        self.venv.seed(seed)
+        self.venv.reset()
+        self.n, self.scale, self._np = n_envs, action_scale, np
+        self.rng = np.random.default_rng(seed)
+        self.shape = (n_envs, *self.venv.action_space.shape)
+        self.control_dt_s = float(self.venv.get_attr("control_dt")[0])
+        self.env_id, self.threads = env_id, threads
+
+    def _stats(self) -> tuple[int, int]:
+        its = sos = 0
+        for e in self.venv.envs:
+            st = e.unwrapped.sim.stats
+            its, sos = its + int(st.iterations), sos + int(st.solves)
+        return its, sos
+
+    def slice(self, seconds: float) -> tuple[int, float, int, int]:
+        """Vector steps for at least ``seconds``; (env steps, simulated s, Newton
+        iterations, solver steps; the last two 0 when an env was reset in the slice)."""
+        np = self._np
+        it0, so0 = self._stats()
+        k, t_end, resets = 0, time.perf_counter() + seconds, False
+        while True:
+            _, _, dones, _ = self.venv.step(self.rng.uniform(-self.scale, self.scale, self.shape).astype(np.float32))
+            resets = resets or bool(dones.any())
+            k += 1
+            if time.perf_counter() >= t_end:
+                break
+        it, so = self._stats()
+        iters, solves = (0, 0) if resets else (it - it0, so - so0)
+        return k * self.n, k * self.n * self.control_dt_s, iters, solves
+
+    def meta(self) -> dict:
+        """The env id, the number of envs and threads."""
+        return {"env_id": self.env_id, "n_envs": self.n, "threads": self.threads, "control_dt_s": self.control_dt_s}
+
+    def close(self) -> None:
+        """Close the vector env."""
+        self.venv.close()
+
+
 #: factories a SPEC may name without a module
-FACTORIES: dict[str, Callable[..., Any]] = {"gym_case": gym_case, "fake_case": FakeCase}
+FACTORIES: dict[str, Callable[..., Any]] = {"gym_case": gym_case, "fake_case": FakeCase, "batched_case": BatchedCase}
 
 
 def resolve_factory(name: str) -> Callable[..., Any]:

@@ -45,19 +45,28 @@ def make_env(mode: str, weights: dict[str, float], control: str = "python"):
     return gym.make("AmputeeWalk-v0", action_mode=mode, solver={"control": control}, **kw)
 
 
-def env_rollout(mode: str, weights: dict[str, float], make=make_env) -> dict:
-    """``N_STEPS`` steps under a fixed action sequence (the nominal action plus seeded
-    uniform noise of 0.1), resetting with the next seed after each episode end."""
-    env = make(mode, weights)
-    rng = np.random.default_rng(SEED)
-    episode = 0
-    obs, _ = env.reset(seed=SEED)
-    nominal = env.unwrapped.nominal_action()
-    out = {"obs": [obs.copy()], "reward": [], "terminated": [], "truncated": [], "info": [], "terms": [],
-           "events": [], "termination": []}
-    for k in range(N_STEPS):
-        a = np.clip(nominal + rng.uniform(-0.1, 0.1, nominal.shape), -1, 1).astype(np.float32)
-        obs, r, term, trunc, info = env.step(a)
+class Rollout:
+    """One case's rollout, a step at a time: the fixed action sequence (the nominal
+    action plus seeded uniform noise of 0.1), the record, and the reset with the next
+    seed after each episode end."""
+
+    def __init__(self, env):
+        self.env = env
+        self.rng = np.random.default_rng(SEED)
+        self.episode = 0
+        obs, _ = env.reset(seed=SEED)
+        self.nominal = env.unwrapped.nominal_action()
+        self.out = {"obs": [obs.copy()], "reward": [], "terminated": [], "truncated": [], "info": [], "terms": [],
+                    "events": [], "termination": []}
+
+    def action(self) -> np.ndarray:
+        """The next action."""
+        return np.clip(self.nominal + self.rng.uniform(-0.1, 0.1, self.nominal.shape), -1, 1).astype(np.float32)
+
+    def record(self, step) -> None:
+        """Record the env's answer ``step`` to the last action, and reset after an episode's end."""
+        obs, r, term, trunc, info = step
+        out = self.out
         out["reward"].append(float(r))
         out["terminated"].append(bool(term))
         out["truncated"].append(bool(trunc))
@@ -66,11 +75,19 @@ def env_rollout(mode: str, weights: dict[str, float], make=make_env) -> dict:
         out["events"].append([[float(t), kind, name] for t, kind, name in info.get("events", ())])
         out["termination"].append(info.get("termination", ""))
         if term or trunc:
-            episode += 1
-            obs, _ = env.reset(seed=SEED + episode)
+            self.episode += 1
+            obs, _ = self.env.reset(seed=SEED + self.episode)
         out["obs"].append(obs.copy())
+
+
+def env_rollout(mode: str, weights: dict[str, float], make=make_env) -> dict:
+    """``N_STEPS`` steps of one case (:class:`Rollout`)."""
+    env = make(mode, weights)
+    run = Rollout(env)
+    for _ in range(N_STEPS):
+        run.record(env.step(run.action()))
     env.close()
-    return out
+    return run.out
 
 
 def save_rollout(name: str, run: dict) -> None:

@@ -113,6 +113,27 @@ def test_the_compiled_control_step_reproduces_the_recording(case):
     _assert_rollout_matches(case, run, "the compiled control step")
 
 
+@pytest.mark.slow
+def test_the_batched_compiled_step_reproduces_every_recording_at_once():
+    # the four cases side by side, their compiled control steps made in one call per
+    # round on two C threads (amputee_gym.env.batched_vec_env.step_together): each
+    # rollout must be the recording, as when it runs alone
+    from amputee_gym.env.batched_vec_env import step_together
+
+    cases = list(rr.ENV_CASES)
+    runs = [rr.Rollout(rr.make_env(*rr.ENV_CASES[c], control="compiled")) for c in cases]
+    counts = [0, 0]
+    for _ in range(rr.N_STEPS):
+        actions = [r.action() for r in runs]
+        results = step_together([r.env.unwrapped for r in runs], actions, threads=2, counts=counts)
+        for r, a, res in zip(runs, actions, results):
+            r.env.unwrapped.take_ready_step(res)
+            r.record(r.env.step(a))  # the wrappers (time limit, checks) see the step
+    assert counts[1] >= len(cases) * rr.N_STEPS and counts[0] < counts[1]
+    for c, r in zip(cases, runs):
+        _assert_rollout_matches(c, r.out, "the batched compiled control step")
+
+
 def _same(got, ref, rel: float, abs_: float, path: str = "") -> None:
     """``got`` equals ``ref`` in structure, strings, integers and flags, and in floats
     to ``rel`` relative plus ``abs_`` absolute."""

@@ -160,6 +160,34 @@ def test_envs_per_worker_selects_the_grouped_vec_env(tmp_path):
             ppo.load_config(_config(tmp_path, **{field: bad}))
 
 
+def test_batch_threads_trains_in_one_batched_vec_env(tmp_path):
+    sys.path.insert(0, str(ROOT / "train"))
+    import ppo
+
+    from amputee_gym.env.batched_vec_env import BatchedVecEnv
+
+    cfg = ppo.load_config(_config(tmp_path, n_envs=3, batch_threads=2))
+    venv = ppo.build_vec_env(cfg, tmp_path / "run")
+    try:
+        assert isinstance(venv, BatchedVecEnv) and venv.threads == 2 and venv.num_envs == 3
+        venv.seed(0)
+        venv.reset()
+        for _ in range(3):
+            _, rew, _, infos = venv.step(np.zeros((3, 1), dtype=np.float32))
+        assert np.all(np.isfinite(rew)) and [i["run_steps"] for i in infos] == [3, 3, 3]
+        assert venv.batched_jobs >= 9
+    finally:
+        venv.close()
+    # the monitor logs are written as with worker processes
+    assert sorted(p.name for p in (tmp_path / "run" / "monitor").iterdir()) == [
+        f"env_{i}.monitor.csv" for i in range(3)]
+    for over, msg in (({"batch_threads": 0}, "batch_threads = 0 must be an integer in [1, 64]"),
+                      ({"batch_threads": 2, "pin_workers": True}, "it does not go with pin_workers"),
+                      ({"batch_threads": 2, "decision": "heel_strike"}, "it does not go with decision")):
+        with pytest.raises(SystemExit, match=re.escape(msg)):
+            ppo.load_config(_config(tmp_path, **over))
+
+
 def test_heel_strike_decisions_train_and_evaluate(tmp_path):
     """decision: heel_strike end to end: the wrapper in training, the held policy in the
     final evaluation; the monitor counts decisions, the evaluation control steps."""

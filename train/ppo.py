@@ -81,6 +81,9 @@ class RunSteps(gym.Wrapper):
     """Counts the env's steps over the whole run, from ``start`` (its steps at the
     checkpoint a resumed process continues from), into ``info["run_steps"]``."""
 
+    #: its step calls the inner step once with the same action (BatchedVecEnv batches it)
+    steps_inner_once = True
+
     def __init__(self, env: gym.Env, start: int = 0):
         super().__init__(env)
         self.run_steps = int(start)
@@ -162,7 +165,8 @@ def make_env_fn(env_kwargs: dict, max_episode_steps: int, rank: int, seed: int, 
 def build_vec_env(cfg: dict, out: Path | None, seed_offset: int = 0, n_envs: int | None = None,
                   env_kwargs: dict | None = None, start_steps: int = 0):
     """The config's vector env: DummyVecEnv for one env, else SubprocVecEnv, or
-    GroupedSubprocVecEnv with ``envs_per_worker`` > 1 or ``pin_workers``."""
+    GroupedSubprocVecEnv with ``envs_per_worker`` > 1 or ``pin_workers``, or
+    BatchedVecEnv with ``batch_threads``."""
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     n = n_envs or int(cfg["n_envs"])
@@ -170,9 +174,14 @@ def build_vec_env(cfg: dict, out: Path | None, seed_offset: int = 0, n_envs: int
     if out is not None:
         mon = out / "monitor"
         mon.mkdir(parents=True, exist_ok=True)
+    threads = int(cfg.get("batch_threads") or 0)
     fns = [make_env_fn(cfg["env"] if env_kwargs is None else env_kwargs, cfg["max_episode_steps"], i,
                        int(cfg["seed"]) + seed_offset, mon, cfg.get("decision", "control"), cfg.get("controller"),
-                       start_steps=start_steps, worker=n > 1) for i in range(n)]
+                       start_steps=start_steps, worker=n > 1 and not threads) for i in range(n)]
+    if threads:  # every env in this process, their compiled steps in one call on C threads
+        from amputee_gym.env.batched_vec_env import BatchedVecEnv
+
+        return BatchedVecEnv(fns, threads=threads)
     if n == 1:
         return DummyVecEnv(fns)
     k = int(cfg.get("envs_per_worker", 1))

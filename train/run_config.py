@@ -16,7 +16,7 @@ import yaml
 from amputee_gym.model.loader import yaml_problem
 
 CONFIG_KEYS = {"name", "env", "max_episode_steps", "n_envs", "seed", "total_timesteps", "normalize", "ppo", "eval",
-               "checkpoint", "eval_env", "envs_per_worker", "pin_workers", "decision", "controller"}
+               "checkpoint", "eval_env", "envs_per_worker", "pin_workers", "batch_threads", "decision", "controller"}
 #: the mappings a config merges key by key over its ``base:``
 MERGED_SECTIONS = ("env", "ppo", "normalize", "eval", "checkpoint", "eval_env")
 DEFAULT_EVAL = {"freq_steps": 25_000, "episodes": 5}
@@ -254,6 +254,14 @@ def check_config(cfg: dict) -> dict:
     if cfg["decision"] not in DECISIONS:
         raise ConfigError(f"decision = {cfg['decision']!r}; valid: {', '.join(DECISIONS)} (one action per control "
                           "step, or one held from heel strike to heel strike, its rewards summed or averaged)")
+    if "batch_threads" in cfg:  # absent: the envs step in worker processes (or one env in the trainer)
+        integer(1, 64)("batch_threads", cfg["batch_threads"])
+        clash = [k for k, bad in (("envs_per_worker", cfg["envs_per_worker"] > 1), ("pin_workers", cfg["pin_workers"]),
+                                  ("decision", cfg["decision"] != "control")) if bad]
+        if clash:
+            raise ConfigError(f"batch_threads = {cfg['batch_threads']} steps all envs in the trainer's process, one "
+                              f"control step per action (BatchedVecEnv); it does not go with {', '.join(clash)}: "
+                              "leave those out, or leave batch_threads out for worker processes")
     cfg.setdefault("controller", None)
     if cfg["controller"] not in (None, "hip_swing"):
         raise ConfigError(f"controller = {cfg['controller']!r}; valid: hip_swing (the action sets a PD hip swing "

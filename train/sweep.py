@@ -79,8 +79,8 @@ from run_config import (  # noqa: E402
 SECTION_FIELDS = {"ppo": PPO_FIELDS, "normalize": NORMALIZE_FIELDS, "eval": EVAL_FIELDS,
                   "checkpoint": CHECKPOINT_FIELDS}
 #: the config's top-level fields that ``--set`` may name
-TOP_FIELDS = ("max_episode_steps", "n_envs", "total_timesteps", "envs_per_worker", "pin_workers", "decision",
-              "controller")
+TOP_FIELDS = ("max_episode_steps", "n_envs", "total_timesteps", "envs_per_worker", "pin_workers", "batch_threads",
+              "decision", "controller")
 #: the env arguments that are mappings, whose keys ``--set env.ARG.KEY`` may name
 ENV_MAPPINGS = ("reward_weights", "randomize", "solver")
 #: the final evaluation's metrics a search may steer toward, and which way
@@ -248,7 +248,10 @@ def trial_config(base: dict, overrides: dict, seed: int, name: str, where: str) 
 
 def trial_cpus(cfg: dict) -> int:
     """The CPUs a trial reserves: one per worker process of its vector env
-    (ceil(n_envs / envs_per_worker)); one for a single env, which steps in the trainer."""
+    (ceil(n_envs / envs_per_worker)); one for a single env, which steps in the trainer;
+    ``batch_threads`` for a BatchedVecEnv, whose C threads step in the trainer."""
+    if cfg.get("batch_threads"):
+        return int(cfg["batch_threads"])
     n = int(cfg["n_envs"])
     return 1 if n == 1 else math.ceil(n / int(cfg.get("envs_per_worker", 1)))
 

@@ -22,6 +22,7 @@ from threadpoolctl import threadpool_limits
 from ..equations.compiled import FORMULATIONS, compile_model
 from ..gait_lab.walker import WalkerGaitTracker
 from ..model.loader import load_model
+from .job_stepping import JobStepping
 from ..solver.hht import Settings, SolverError, active_rows, setting_problem
 from ..solver.simulator import Simulator
 from ..solver.state import State
@@ -77,7 +78,7 @@ class Episode:
         return self.positive_work + self.hydraulic_work
 
 
-class AmputeeWalkEnv(gym.Env):
+class AmputeeWalkEnv(JobStepping, gym.Env):
     r"""A passive-dynamic amputee walker on a slope, with hip torque and/or the
     prosthesis's hydraulic damping as actions.
 
@@ -503,7 +504,12 @@ class AmputeeWalkEnv(gym.Env):
         aux = self.sim.aux()
         return self.obs_layout.fill(aux["q"], aux["qd"], s.active, s.t - self.episode.t_heel, self.episode.slope)
 
-    def step(self, action):
+    def step_jobs(self, action):
+        """:meth:`step` as a generator of the compiled control step's calls: it yields
+        each ``control_run`` call (:data:`amputee_gym.solver.control.Job`), is sent its
+        return value, and returns step's ``(obs, reward, terminated, truncated, info)``.
+        :class:`~amputee_gym.env.batched_vec_env.BatchedVecEnv` makes the calls of
+        many envs in one compiled call."""
         if self.sim.state is None:
             raise RuntimeError("call reset() before step()")
         sim, cs = self.sim, self.cs
@@ -519,7 +525,7 @@ class AmputeeWalkEnv(gym.Env):
         e0 = s0.energy
         solver_error = None
         try:
-            sim.advance(self.n_substeps)
+            yield from sim.advance_jobs(self.n_substeps)
         except SolverError as exc:
             solver_error = str(exc)
         e1 = sim.state.energy

@@ -17,6 +17,9 @@ import gymnasium as gym
 class GaitReportAtEnd(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """Add ``info["gait"]`` (the env's :meth:`gait_report`) to a truncated step that has none."""
 
+    #: its step calls the inner step once with the same action (BatchedVecEnv batches it)
+    steps_inner_once = True
+
     def __init__(self, env: gym.Env):
         gym.utils.RecordConstructorArgs.__init__(self)
         gym.Wrapper.__init__(self, env)

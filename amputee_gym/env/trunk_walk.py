@@ -29,6 +29,7 @@ from threadpoolctl import threadpool_limits
 from ..equations.compiled import FORMULATIONS, compile_model
 from ..model.loader import load_model
 from ..model.terrain import Terrain
+from .job_stepping import JobStepping
 from ..solver.hht import Settings, SolverError
 from ..solver.simulator import Simulator
 from ..solver.state import State
@@ -143,7 +144,7 @@ class TrunkEpisode:
         return self.positive_work + self.hydraulic_work
 
 
-class AmputeeWalkTrunkEnv(gym.Env):
+class AmputeeWalkTrunkEnv(JobStepping, gym.Env):
     r"""The amputee walker with a trunk and feet, driven by its muscles.
 
     ## Action space
@@ -643,7 +644,12 @@ class AmputeeWalkTrunkEnv(gym.Env):
             raise ValueError("gait_report() needs the gait lab's samples: make the env with gait_samples=True")
         return self.gait.report(self.episode.hydraulic_work, self.episode.distance, total_mass_kg=self._mass)
 
-    def step(self, action):
+    def step_jobs(self, action):
+        """:meth:`step` as a generator of the compiled control step's calls: it yields
+        each ``control_run`` call (:data:`amputee_gym.solver.control.Job`), is sent its
+        return value, and returns step's ``(obs, reward, terminated, truncated, info)``.
+        :class:`~amputee_gym.env.batched_vec_env.BatchedVecEnv` makes the calls of
+        many envs in one compiled call."""
         if self.sim.state is None:
             raise RuntimeError("call reset() before step()")
         sim = self.sim
@@ -663,7 +669,7 @@ class AmputeeWalkTrunkEnv(gym.Env):
         e0 = s0.energy
         solver_error = None
         try:
-            sim.advance(self.n_substeps)
+            yield from sim.advance_jobs(self.n_substeps)
         except SolverError as exc:
             solver_error = str(exc)
         e1 = sim.state.energy

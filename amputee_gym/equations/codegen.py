@@ -23,7 +23,7 @@ from sympy.printing.c import C99CodePrinter
 from ..model.functions import C_FORMS
 
 # -ffp-contract=off: no fused multiply-adds, so that a step rounds alike on every processor
-CFLAGS = ["-O2", "-fPIC", "-shared", "-fno-math-errno", "-ffp-contract=off", "-w"]
+CFLAGS = ["-O2", "-fPIC", "-shared", "-pthread", "-fno-math-errno", "-ffp-contract=off", "-w"]
 
 
 class _Printer(C99CodePrinter):

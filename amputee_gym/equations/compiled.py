@@ -320,6 +320,15 @@ class CompiledSystem:
         ctl.restype = ctypes.c_int
         #: ``control_step.c::control_run`` (called through solver/control.py)
         self.control_fn = ctl
+        batch = fns["_lib_nogil"].control_run_batch
+        batch.argtypes = [ctypes.c_int, ctypes.c_void_p, ctypes.c_int]
+        batch.restype = ctypes.c_int
+        #: ``control_step.c::control_run_batch``: many simulators' control_run calls on
+        #: threads, in one call without the GIL (amputee_gym.env.batched_vec_env)
+        self.control_batch_fn = batch
+        #: its address: the same for every CompiledSystem of one compiled model, whose
+        #: simulators' calls one batched call can take together
+        self.control_batch_addr = ctypes.cast(batch, ctypes.c_void_p).value
         n, m, nq, nu = self.n, self.m, self.nq, len(self.unilateral_names)
         #: where the aux vector keeps its entries
         self.aux_layout = AuxLayout(nq, nu, tuple(meta.get("aux_extra", ())))
@@ -332,6 +341,7 @@ class CompiledSystem:
         bind.restype = None
         self._terrain_bind = bind
         self._terrain = np.zeros(3)  # [n, x0, dx, heights...]: level ground until set_terrain
+        self._terrain_ptr = self._terrain.ctypes.data
         na = self.aux_layout.size
         self._dyn_out = np.zeros(4 * n * n + n + m + m * n)
         self._aux_out = np.zeros(na)
@@ -422,7 +432,14 @@ class CompiledSystem:
         if buf.ndim != 1 or buf.size < 3 or int(buf[0]) != buf.size - 3:
             raise ValueError("a terrain buffer is [n, x0, dx, y_0 … y_(n-1)] (amputee_gym.model.terrain.Terrain)")
         self._terrain = buf
+        self._terrain_ptr = buf.ctypes.data
         self._bind()
+
+    @property
+    def terrain_ptr(self) -> int:
+        """The address of the terrain buffer the kernels read for this object (0, level
+        ground, where the model has no ground contact)."""
+        return self._terrain_ptr if self.uses_terrain else 0
 
     def _bind(self) -> None:
         """Point the kernels at this object's terrain (a per-thread pointer in the

@@ -767,3 +767,119 @@ int control_run(int n_steps, const double *desc, const double *settings, double 
   info[5] = c.nev; info[6] = c.nsmp; info[7] = c.cuts;
   return reason;
 }
+
+/* Many simulators' control steps in one call, on up to nthreads threads (the caller's
+ * among them), for a batched vector env: one call, made without the GIL, runs every
+ * env's control_run, so that the compiled work of different envs overlaps.
+ *
+ * jobs: njobs rows of CT_JOBW 64-bit words, control_run's arguments as integers
+ *   [n_steps, desc, settings, st, ev, maxev, rec, nrec, smp, maxsmp, info, work,
+ *    terrain, reason out]
+ * (terrain: that simulator's terrain buffer, or 0 for level ground). Jobs share
+ * nothing: each has its own buffers and workspace, and the thread that takes a job
+ * binds the job's terrain for it. Rows are taken in order from a shared counter, so
+ * which thread runs which job varies, but no job's arithmetic depends on it. The
+ * caller's own terrain binding is restored before the call returns.
+ *
+ * The helper threads are started once, at the first call that asks for them, and then
+ * wait on a condition variable between calls: a thread started afresh for every call
+ * would set up its thread-local state (control_run's buffers) each time. One batched
+ * call runs at a time in a process (a mutex); a child process after fork() starts its
+ * own helpers when it needs them.
+ * Returns the number of threads that ran (1 when no helper could start). */
+#include <pthread.h>
+#include <stdint.h>
+#define CT_JOBW 14
+#define CT_MAXTHREADS 64
+
+typedef struct { long long *jobs; int njobs; int next; } CtBatch;
+
+static void *ct_batch_worker(void *arg) {
+  CtBatch *b = (CtBatch *)arg;
+  for (;;) {
+    const int k = __atomic_fetch_add(&b->next, 1, __ATOMIC_RELAXED);
+    if (k >= b->njobs) break;
+    long long *j = b->jobs + (long)k * CT_JOBW;
+    terrain_bind((const double *)(intptr_t)j[12]);
+    j[13] = control_run((int)j[0], (const double *)(intptr_t)j[1], (const double *)(intptr_t)j[2],
+                        (double *)(intptr_t)j[3], (double *)(intptr_t)j[4], (int)j[5], (const int *)(intptr_t)j[6],
+                        (int)j[7], (double *)(intptr_t)j[8], (int)j[9], (double *)(intptr_t)j[10],
+                        (double *)(intptr_t)j[11]);
+  }
+  return 0;
+}
+
+static struct {
+  pthread_mutex_t call;            /* one batched call at a time */
+  pthread_mutex_t mu;              /* guards the fields below */
+  pthread_cond_t go, done;
+  int helpers, active, running, forked_hook;
+  long gen, spawn_gen;          /* spawn_gen: gen before the call that started a helper */
+  CtBatch *b;
+} CT_POOL = {PTHREAD_MUTEX_INITIALIZER, PTHREAD_MUTEX_INITIALIZER, PTHREAD_COND_INITIALIZER,
+             PTHREAD_COND_INITIALIZER, 0, 0, 0, 0, 0, 0, 0};
+
+static void *ct_pool_thread(void *arg) {
+  const int me = (int)(intptr_t)arg;
+  pthread_mutex_lock(&CT_POOL.mu);
+  long seen = CT_POOL.spawn_gen;  /* the call that started this helper counts on it */
+  for (;;) {
+    while (CT_POOL.gen == seen) pthread_cond_wait(&CT_POOL.go, &CT_POOL.mu);
+    seen = CT_POOL.gen;
+    if (me < CT_POOL.active) {
+      CtBatch *b = CT_POOL.b;
+      pthread_mutex_unlock(&CT_POOL.mu);
+      ct_batch_worker(b);
+      pthread_mutex_lock(&CT_POOL.mu);
+      if (--CT_POOL.running == 0) pthread_cond_signal(&CT_POOL.done);
+    }
+  }
+  return 0;
+}
+
+static void ct_pool_after_fork(void) {  /* the child has none of the parent's helpers */
+  pthread_mutex_init(&CT_POOL.call, 0);
+  pthread_mutex_init(&CT_POOL.mu, 0);
+  pthread_cond_init(&CT_POOL.go, 0);
+  pthread_cond_init(&CT_POOL.done, 0);
+  CT_POOL.helpers = CT_POOL.active = CT_POOL.running = 0;
+}
+
+int control_run_batch(int njobs, long long *jobs, int nthreads) {
+  CtBatch b;
+  b.jobs = jobs; b.njobs = njobs; b.next = 0;
+  if (nthreads > njobs) nthreads = njobs;
+  if (nthreads > CT_MAXTHREADS) nthreads = CT_MAXTHREADS;
+  const double *mine = TERRAIN;
+  pthread_mutex_lock(&CT_POOL.call);
+  pthread_mutex_lock(&CT_POOL.mu);
+  if (!CT_POOL.forked_hook) {
+    pthread_atfork(0, 0, ct_pool_after_fork);
+    CT_POOL.forked_hook = 1;
+  }
+  CT_POOL.spawn_gen = CT_POOL.gen;
+  while (CT_POOL.helpers < nthreads - 1) {
+    pthread_t th;
+    if (pthread_create(&th, 0, ct_pool_thread, (void *)(intptr_t)CT_POOL.helpers) != 0) break;
+    pthread_detach(th);
+    CT_POOL.helpers++;
+  }
+  const int helpers = nthreads - 1 < CT_POOL.helpers ? nthreads - 1 : CT_POOL.helpers;
+  if (helpers > 0) {
+    CT_POOL.b = &b;
+    CT_POOL.active = helpers;
+    CT_POOL.running = helpers;
+    CT_POOL.gen++;
+    pthread_cond_broadcast(&CT_POOL.go);
+  }
+  pthread_mutex_unlock(&CT_POOL.mu);
+  ct_batch_worker(&b);
+  if (helpers > 0) {
+    pthread_mutex_lock(&CT_POOL.mu);
+    while (CT_POOL.running > 0) pthread_cond_wait(&CT_POOL.done, &CT_POOL.mu);
+    pthread_mutex_unlock(&CT_POOL.mu);
+  }
+  pthread_mutex_unlock(&CT_POOL.call);
+  TERRAIN = mine;
+  return helpers + 1;
+}

@@ -241,6 +241,13 @@ class CompiledControl:
     # ---- running ------------------------------------------------------------------------
     def advance(self, n_steps: int) -> State:
         """``n_steps`` solver steps of ``settings.dt`` from the simulator's state."""
+        return run_jobs(self.advance_jobs(n_steps))
+
+    def advance_jobs(self, n_steps: int):
+        """:meth:`advance` as a generator: it yields each ``control_run`` call it needs as a
+        job (:data:`Job`), is sent the call's return value, and returns the state.
+        :func:`run_jobs` makes the calls one by one; a batched vector env makes the calls
+        of many simulators in one ``control_run_batch``."""
         sim, cs = self._sim, self.cs
         st = sim.settings
         smp = sim.samples
@@ -248,7 +255,7 @@ class CompiledControl:
         if nrec and self.smp.size < _MAX_SAMPLES * (nrec + 1):
             self.smp = np.zeros(_MAX_SAMPLES * (nrec + 1))
             self._smp_ptr = self.smp.ctypes.data
-        rec_ptr = smp.rec.ctypes.data if nrec else None
+        rec_ptr = smp.rec.ctypes.data if nrec else 0
         p_set, p_st, p_ev, p_info = self._ptr
         key = (st.dt, st.alpha, st.tol_q, st.tol_h, st.tol_r, st.max_iter, st.newton)
         if key != self._settings_key:
@@ -260,9 +267,8 @@ class CompiledControl:
             s0 = sim.state
             fixed = self._pack(s0, sub)
             _desc, desc_ptr = self._description(fixed)
-            cs._bind()
-            reason = cs.control_fn(left, desc_ptr, p_set, p_st, p_ev, _MAX_EVENTS, rec_ptr, nrec,
-                                   self._smp_ptr if nrec else None, _MAX_SAMPLES if nrec else 0, p_info, cs.work_ptr)
+            reason = yield (cs, (left, desc_ptr, p_set, p_st, p_ev, _MAX_EVENTS, rec_ptr, nrec,
+                                 self._smp_ptr if nrec else 0, _MAX_SAMPLES if nrec else 0, p_info, cs.work_ptr))
             done, iters, solves, _r, worst, nev, nsmp, cuts = self.info[:8].tolist()
             s = self._unpack(s0, fixed)
             sim.state = s
@@ -289,3 +295,23 @@ class CompiledControl:
                 sub = float("nan")
                 left -= 1
         return sim.state
+
+
+#: A ``control_run`` call that :meth:`CompiledControl.advance_jobs` yields: the
+#: simulator's CompiledSystem (its kernels, workspace and terrain) and the call's twelve
+#: arguments (integers and buffer addresses, in ``control_run``'s order).
+Job = tuple
+
+
+def run_jobs(gen):
+    """Drive a generator of :data:`Job` s (:meth:`CompiledControl.advance_jobs`, or an
+    env's step built on it), making each ``control_run`` call here, one after another;
+    the generator's return value."""
+    try:
+        job = next(gen)
+        while True:
+            cs, args = job
+            cs._bind()
+            job = gen.send(cs.control_fn(*args))
+    except StopIteration as stop:
+        return stop.value

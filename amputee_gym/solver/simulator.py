@@ -400,13 +400,35 @@ class Simulator(EventHandling):
             for _ in range(n_steps):
                 self.step()
             return self.state
-        cs, st = self.cs, self.settings
+        control = self._compiled_control()
+        if control:
+            return control.advance(n_steps)
+        return self._advance_runs(n_steps)
+
+    def advance_jobs(self, n_steps: int):
+        """:meth:`advance` as a generator of ``control_run`` calls
+        (:meth:`.control.CompiledControl.advance_jobs`), for a batched vector env to make
+        together with other simulators' calls; where the compiled control step does not
+        cover this simulator, it advances here without yielding. Returns the state."""
+        control = self._compiled_control() if self.compiled_step else False
+        if control:
+            return (yield from control.advance_jobs(n_steps))
+        return self.advance(n_steps)
+
+    def _compiled_control(self) -> "CompiledControl | bool":
+        """The compiled control step for the current settings, or False where
+        :func:`.control.unsupported` says the Python event logic must run."""
+        st = self.settings
         key = (st.control, st.locate_release, st.locate_contact_onset, st.dt, st.event_tol, st.event_iter, st.max_cuts)
         if self._control is None or self._control_key != key:
             self._control = CompiledControl(self) if unsupported(self) is None else False
             self._control_key = key
-        if self._control:
-            return self._control.advance(n_steps)
+        return self._control
+
+    def _advance_runs(self, n_steps: int) -> State:
+        """:meth:`advance` without the compiled control step: ``hht_run``'s event-free
+        stretches, and :meth:`step` for the steps where an event check fires."""
+        cs, st = self.cs, self.settings
         left = int(n_steps)
         while left > 0:
             s = self.state
