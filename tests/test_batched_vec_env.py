@@ -135,3 +135,35 @@ def test_an_env_without_step_jobs_is_refused():
 def test_empty_env_fns_are_refused():
     with pytest.raises(ValueError, match="env_fns is empty"):
         BatchedVecEnv([])
+
+
+@pytest.mark.parametrize("mode", ["NextStep", "SameStep"])
+def test_gymnasium_vector_env_same_bits_as_sync_vector_env(mode):
+    from gymnasium.vector import SyncVectorEnv
+
+    from amputee_gym.env.batched_vec_env import BatchedVectorEnv
+
+    fns = [_hip(i) for i in range(3)]
+    batched = BatchedVectorEnv(fns, threads=2, autoreset_mode=mode)
+    sync = SyncVectorEnv(fns, autoreset_mode=mode)
+    try:
+        ob, _ = batched.reset(seed=5)
+        os_, _ = sync.reset(seed=5)
+        np.testing.assert_array_equal(ob, os_)
+        rng = np.random.default_rng(1)
+        ends = 0
+        for _ in range(25):
+            a = rng.uniform(-0.3, 0.3, (3, 1)).astype(np.float32)
+            b, s = batched.step(a), sync.step(a)
+            for x, y in zip(b[:4], s[:4]):
+                np.testing.assert_array_equal(x, y)
+            assert b[4].keys() == s[4].keys()
+            if "final_obs" in s[4]:
+                np.testing.assert_array_equal(b[4]["_final_obs"], s[4]["_final_obs"])
+                for i in np.flatnonzero(s[4]["_final_obs"]):
+                    np.testing.assert_array_equal(b[4]["final_obs"][i], s[4]["final_obs"][i])
+            ends += int(np.sum(b[2] | b[3]))
+        assert ends >= 3
+    finally:
+        batched.close()
+        sync.close()

@@ -10,7 +10,9 @@ intervene). The envs' Python (actions, observations, rewards, infos) runs serial
 this process, between the batched calls; only their compiled work overlaps.
 
 Semantics are SB3's ``DummyVecEnv``'s: auto-reset with ``terminal_observation`` and
-``TimeLimit.truncated`` in the info, seeds and options passed on at reset. The
+``TimeLimit.truncated`` in the info, seeds and options passed on at reset.
+:class:`BatchedVectorEnv` is the same for Gymnasium's vector API: a ``SyncVectorEnv``
+with any of its autoreset modes (``NEXT_STEP`` by default). The
 trajectories are those of the same envs stepped one by one, bit for bit (each call's
 arithmetic does not depend on the thread that makes it).
 
@@ -25,11 +27,13 @@ Requires stable-baselines3 (the ``train`` extra).
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from gymnasium.vector import AutoresetMode, SyncVectorEnv
+from gymnasium.vector.utils import iterate
 from stable_baselines3.common.vec_env import DummyVecEnv
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 
@@ -122,42 +126,36 @@ def step_together(envs: list, actions: list, threads: int = 1, jobs: np.ndarray 
     return results
 
 
-class BatchedVecEnv(DummyVecEnv):
-    """``len(env_fns)`` envs in this process, their compiled control steps made in one
-    GIL-free call per round on ``threads`` C threads (1: in this thread alone).
+def _check_threads(threads: Any) -> int:
+    if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or not 1 <= int(threads) <= MAX_THREADS:
+        raise ValueError(f"threads={threads!r}: give a whole number of C threads from 1 to {MAX_THREADS}")
+    return int(threads)
 
-    ``env_fns`` as DummyVecEnv's: constructors of the envs, wrapped or not."""
 
-    def __init__(self, env_fns: list[Callable[[], gym.Env]], threads: int = 1):
-        if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) \
-                or not 1 <= int(threads) <= MAX_THREADS:
-            raise ValueError(f"threads={threads!r}: give a whole number of C threads from 1 to {MAX_THREADS}")
-        if not env_fns:
-            raise ValueError("env_fns is empty; give at least one environment constructor")
-        super().__init__(env_fns)
-        self.threads = int(threads)
+class _Batching:
+    """What both batched vector envs share: the envs' unwrapped forms, the action
+    wrappers between, and the batched physics of a step."""
+
+    def _setup_batching(self, envs: list[gym.Env], threads: int) -> None:
         allowed = _pass_through_wrappers()
-        try:
-            self._actions_through = [_action_chain(e, allowed, i) for i, e in enumerate(self.envs)]
-        except ValueError:
-            self.close()
-            raise
-        self._raw: list[Any] = [e.unwrapped for e in self.envs]
-        self._jobs = np.zeros((self.num_envs, JOB_WORDS), dtype=np.int64)
+        self._actions_through = [_action_chain(e, allowed, i) for i, e in enumerate(envs)]
+        self._raw: list[Any] = [e.unwrapped for e in envs]
+        self._jobs = np.zeros((len(envs), JOB_WORDS), dtype=np.int64)
         self._counts = [0, 0]
+        self.threads = threads
 
     def _inner_action(self, i: int, action: Any) -> Any:
         for w in self._actions_through[i]:
             action = w.action(action)
         return action
 
-    def _batched_physics(self) -> None:
-        """Run every env's step up to its result, the compiled calls made together, and
-        leave each result with its env."""
-        actions = [self._inner_action(i, self.actions[i]) for i in range(self.num_envs)]
-        results = step_together(self._raw, actions, self.threads, self._jobs, self._counts)
-        for raw, res in zip(self._raw, results):
-            raw.take_ready_step(res)
+    def _batched_physics(self, indices: list[int], actions: list) -> None:
+        """Run the steps of envs ``indices`` under ``actions`` up to their results, the
+        compiled calls made together, and leave each result with its env."""
+        raw = [self._raw[i] for i in indices]
+        inner = [self._inner_action(i, a) for i, a in zip(indices, actions)]
+        for env, res in zip(raw, step_together(raw, inner, self.threads, self._jobs, self._counts)):
+            env.take_ready_step(res)
 
     @property
     def batch_calls(self) -> int:
@@ -169,8 +167,26 @@ class BatchedVecEnv(DummyVecEnv):
         """``control_run`` calls those batched calls carried."""
         return self._counts[1]
 
+
+class BatchedVecEnv(_Batching, DummyVecEnv):
+    """``len(env_fns)`` envs in this process, their compiled control steps made in one
+    GIL-free call per round on ``threads`` C threads (1: in this thread alone).
+
+    ``env_fns`` as DummyVecEnv's: constructors of the envs, wrapped or not."""
+
+    def __init__(self, env_fns: list[Callable[[], gym.Env]], threads: int = 1):
+        threads = _check_threads(threads)
+        if not env_fns:
+            raise ValueError("env_fns is empty; give at least one environment constructor")
+        DummyVecEnv.__init__(self, env_fns)
+        try:
+            self._setup_batching(self.envs, threads)
+        except ValueError:
+            self.close()
+            raise
+
     def step_wait(self) -> VecEnvStepReturn:
-        self._batched_physics()
+        self._batched_physics(list(range(self.num_envs)), list(self.actions))
         for i in range(self.num_envs):
             obs, self.buf_rews[i], terminated, truncated, self.buf_infos[i] = self.envs[i].step(self.actions[i])
             if self._raw[i]._ready_step is not None:
@@ -184,3 +200,28 @@ class BatchedVecEnv(DummyVecEnv):
             self._save_obs(i, obs)
         # each step's info is a fresh dict from its env: a list copy suffices
         return self._obs_from_buf(), np.copy(self.buf_rews), np.copy(self.buf_dones), list(self.buf_infos)
+
+
+class BatchedVectorEnv(_Batching, SyncVectorEnv):
+    """Gymnasium's ``SyncVectorEnv`` with its envs' compiled control steps made in one
+    GIL-free call per round on ``threads`` C threads. Every ``autoreset_mode`` of
+    SyncVectorEnv works as there (its default, ``NEXT_STEP``: an env that ended is reset
+    by the next ``step`` call, which then does not step it)."""
+
+    def __init__(self, env_fns: Sequence[Callable[[], gym.Env]], threads: int = 1, **kwargs: Any):
+        threads = _check_threads(threads)
+        if not env_fns:
+            raise ValueError("env_fns is empty; give at least one environment constructor")
+        SyncVectorEnv.__init__(self, env_fns, **kwargs)
+        try:
+            self._setup_batching(list(self.envs), threads)
+        except ValueError:
+            self.close()
+            raise
+
+    def step(self, actions):
+        acts = list(iterate(self.action_space, actions))
+        skip = self._autoreset_envs if self.autoreset_mode == AutoresetMode.NEXT_STEP else None
+        indices = [i for i in range(self.num_envs) if skip is None or not skip[i]]
+        self._batched_physics(indices, [acts[i] for i in indices])
+        return SyncVectorEnv.step(self, actions)
