@@ -52,22 +52,30 @@ def _same_steps(batched, dummy, n_steps, scale, seed=0):
     return resets
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("threads", [1, 3])
-def test_trunk_walker_on_rough_ground_same_bits_as_dummy_vec_env(threads):
-    fns = [_trunk(i) for i in range(4)]
+def _trunk_same_bits(n_envs, threads, n_steps):
+    fns = [_trunk(i) for i in range(n_envs)]
     batched, dummy = BatchedVecEnv(fns, threads=threads), DummyVecEnv(fns)
     try:
         for v in (batched, dummy):
             v.seed(3)
         np.testing.assert_array_equal(batched.reset(), dummy.reset())
-        assert _same_steps(batched, dummy, 40, 0.5) >= 4
-        assert batched.batched_jobs >= 4 * 40 and batched.batch_calls >= 40
+        assert _same_steps(batched, dummy, n_steps, 0.5) >= n_envs
+        assert batched.batched_jobs >= n_envs * n_steps and batched.batch_calls >= n_steps
+        assert batched.threads_ran == min(threads, n_envs)  # the pool's helpers did run
         heights = [e.unwrapped.terrain.height(np.array([1.0]))[0] for e in batched.envs]
-        assert len(set(heights)) == 4  # four different grounds were in the batch
+        assert len(set(heights)) == n_envs  # a different ground for every env in the batch
     finally:
         batched.close()
         dummy.close()
+
+
+def test_trunk_walker_on_rough_ground_on_three_threads_same_bits_as_dummy_vec_env():
+    _trunk_same_bits(3, 3, 20)
+
+
+@pytest.mark.slow
+def test_trunk_walker_on_rough_ground_on_one_thread_same_bits_as_dummy_vec_env():
+    _trunk_same_bits(4, 1, 40)
 
 
 def test_default_env_same_bits_as_dummy_vec_env_with_auto_reset():
@@ -167,3 +175,101 @@ def test_gymnasium_vector_env_same_bits_as_sync_vector_env(mode):
     finally:
         batched.close()
         sync.close()
+
+
+def test_a_stateful_action_wrapper_acts_once_per_step_as_with_dummy_vec_env():
+    from gymnasium.wrappers import StickyAction
+
+    def fn(rank):
+        def make():
+            import amputee_gym  # noqa: F401
+
+            env = StickyAction(gym.make("AmputeeWalk-v0").unwrapped, repeat_action_probability=0.5)
+            return Monitor(gym.wrappers.TimeLimit(env, max_episode_steps=15 + rank))
+        return make
+    fns = [fn(i) for i in range(2)]
+    batched, dummy = BatchedVecEnv(fns, threads=2), DummyVecEnv(fns)
+    try:
+        for v in (batched, dummy):
+            v.seed(11)
+        batched.reset(), dummy.reset()
+        assert _same_steps(batched, dummy, 20, 0.5) >= 2
+    finally:
+        batched.close()
+        dummy.close()
+
+
+class _FailOnce(gym.ObservationWrapper):
+    armed = False
+
+    def observation(self, observation):
+        if _FailOnce.armed:
+            _FailOnce.armed = False
+            raise RuntimeError("planted failure")
+        return observation
+
+
+def test_an_exception_in_the_wrappers_leaves_no_stale_step_behind():
+    def fn():
+        import amputee_gym  # noqa: F401
+
+        return _FailOnce(gym.wrappers.TimeLimit(gym.make("AmputeeWalk-v0").unwrapped, 50))
+    batched, dummy = BatchedVecEnv([fn, fn], threads=2), DummyVecEnv([fn, fn])
+    try:
+        for v in (batched, dummy):
+            v.seed(2)
+            v.reset()
+            _FailOnce.armed = True
+            with pytest.raises(RuntimeError, match="planted failure"):
+                v.step(np.zeros((2, 1), dtype=np.float32))
+            v.seed(2)
+        np.testing.assert_array_equal(batched.reset(), dummy.reset())
+        assert _same_steps(batched, dummy, 5, 0.3) == 0
+    finally:
+        batched.close()
+        dummy.close()
+
+
+def test_wrappers_are_judged_by_the_step_they_use():
+    from gymnasium.wrappers import ClipAction
+
+    import amputee_gym  # noqa: F401
+
+    class Plain(gym.Wrapper):  # no step of its own: gym.Wrapper's
+        pass
+
+    class Marked(gym.Wrapper):
+        steps_inner_once = True
+
+        def step(self, action):
+            return self.env.step(action)
+
+    class InheritsMarked(Marked):
+        pass
+
+    class Twice(gym.ActionWrapper):
+        def action(self, action):
+            return action
+
+        def step(self, action):
+            self.env.step(action)
+            return self.env.step(action)
+
+    base = lambda: gym.make("AmputeeWalk-v0").unwrapped  # noqa: E731
+    v = BatchedVecEnv([lambda: Plain(base()), lambda: InheritsMarked(base()), lambda: ClipAction(base())])
+    v.close()
+    with pytest.raises(ValueError, match="env 0: the wrapper Twice may step its env"):
+        BatchedVecEnv([lambda: Twice(base())])
+
+
+def test_step_together_refuses_a_jobs_array_it_cannot_fill():
+    from amputee_gym.env.batched_vec_env import step_together
+
+    import amputee_gym  # noqa: F401
+
+    env = gym.make("AmputeeWalk-v0").unwrapped
+    env.reset(seed=0)
+    for bad in (np.zeros((1, 14)), np.zeros((1, 13), dtype=np.int64), np.zeros((14, 2), dtype=np.int64).T,
+                [[0] * 14]):
+        with pytest.raises(ValueError, match="jobs: give a C-contiguous int64 array"):
+            step_together([env], [np.zeros(1, dtype=np.float32)], jobs=bad)

@@ -122,16 +122,20 @@ def test_the_batched_compiled_step_reproduces_every_recording_at_once():
 
     cases = list(rr.ENV_CASES)
     runs = [rr.Rollout(rr.make_env(*rr.ENV_CASES[c], control="compiled")) for c in cases]
-    counts = [0, 0]
+    counts = [0, 0, 0]
     for _ in range(rr.N_STEPS):
         actions = [r.action() for r in runs]
         results = step_together([r.env.unwrapped for r in runs], actions, threads=2, counts=counts)
         for r, a, res in zip(runs, actions, results):
             r.env.unwrapped.take_ready_step(res)
             r.record(r.env.step(a))  # the wrappers (time limit, checks) see the step
-    assert counts[1] >= len(cases) * rr.N_STEPS and counts[0] < counts[1]
+    assert counts[1] >= len(cases) * rr.N_STEPS and counts[0] < counts[1] and counts[2] == 2
     for c, r in zip(cases, runs):
         _assert_rollout_matches(c, r.out, "the batched compiled control step")
+        # and bit for bit the compiled control step of the case alone
+        alone = rr.env_rollout(*rr.ENV_CASES[c], make=lambda m, w: rr.make_env(m, w, control="compiled"))
+        np.testing.assert_array_equal(np.array(r.out["obs"]), np.array(alone["obs"]))
+        assert r.out["events"] == alone["events"] and r.out["reward"] == alone["reward"]
 
 
 def _same(got, ref, rel: float, abs_: float, path: str = "") -> None:

@@ -182,8 +182,8 @@ def test_batch_threads_trains_in_one_batched_vec_env(tmp_path):
     assert sorted(p.name for p in (tmp_path / "run" / "monitor").iterdir()) == [
         f"env_{i}.monitor.csv" for i in range(3)]
     for over, msg in (({"batch_threads": 0}, "batch_threads = 0 must be an integer in [1, 64]"),
-                      ({"batch_threads": 2, "pin_workers": True}, "it does not go with pin_workers"),
-                      ({"batch_threads": 2, "decision": "heel_strike"}, "it does not go with decision")):
+                      ({"batch_threads": 2, "pin_workers": True}, "it does not go with pin_workers = True"),
+                      ({"batch_threads": 2, "decision": "heel_strike"}, "it does not go with decision = 'heel_strike'")):
         with pytest.raises(SystemExit, match=re.escape(msg)):
             ppo.load_config(_config(tmp_path, **over))
 

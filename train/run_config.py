@@ -256,8 +256,9 @@ def check_config(cfg: dict) -> dict:
                           "step, or one held from heel strike to heel strike, its rewards summed or averaged)")
     if "batch_threads" in cfg:  # absent: the envs step in worker processes (or one env in the trainer)
         integer(1, 64)("batch_threads", cfg["batch_threads"])
-        clash = [k for k, bad in (("envs_per_worker", cfg["envs_per_worker"] > 1), ("pin_workers", cfg["pin_workers"]),
-                                  ("decision", cfg["decision"] != "control")) if bad]
+        clash = [f"{k} = {cfg[k]!r}" for k, bad in (("envs_per_worker", cfg["envs_per_worker"] > 1),
+                                                       ("pin_workers", cfg["pin_workers"]),
+                                                       ("decision", cfg["decision"] != "control")) if bad]
         if clash:
             raise ConfigError(f"batch_threads = {cfg['batch_threads']} steps all envs in the trainer's process, one "
                               f"control step per action (BatchedVecEnv); it does not go with {', '.join(clash)}: "

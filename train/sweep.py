@@ -250,8 +250,8 @@ def trial_cpus(cfg: dict) -> int:
     """The CPUs a trial reserves: one per worker process of its vector env
     (ceil(n_envs / envs_per_worker)); one for a single env, which steps in the trainer;
     ``batch_threads`` for a BatchedVecEnv, whose C threads step in the trainer."""
-    if cfg.get("batch_threads"):
-        return int(cfg["batch_threads"])
+    if cfg.get("batch_threads"):  # a batched call runs no more threads than it has envs
+        return min(int(cfg["batch_threads"]), int(cfg["n_envs"]))
     n = int(cfg["n_envs"])
     return 1 if n == 1 else math.ceil(n / int(cfg.get("envs_per_worker", 1)))
 
@@ -533,9 +533,10 @@ def check_capacity(definition: dict, cfg: dict) -> None:
     needs = [(t["name"], t["cpus"]) for t in definition.get("trials", [])] or [("every trial", trial_cpus(cfg))]
     name, cpus = max(needs, key=lambda t: t[1])
     if cpus > largest:
-        raise SystemExit(f"{name} needs {cpus} CPUs (one per worker process of its vector env: n_envs / "
-                         f"envs_per_worker), and the largest node of this Ray has {largest:g}; give --num-cpus, or "
-                         "fewer worker processes (envs_per_worker), or a cluster with larger nodes")
+        raise SystemExit(f"{name} needs {cpus} CPUs (one per worker process of its vector env, n_envs / "
+                         f"envs_per_worker, or its batch_threads), and the largest node of this Ray has {largest:g}; "
+                         "give --num-cpus, or fewer worker processes (envs_per_worker) or batch_threads, or a "
+                         "cluster with larger nodes")
 
 
 def check_private(folder: Path) -> None:

@@ -111,6 +111,9 @@ class HipSwingActions(gym.ActionWrapper):
     lands.
     """
 
+    #: its step calls the inner step once, with action(its action) (BatchedVecEnv batches it)
+    steps_inner_once = True
+
     def __init__(self, env: gym.Env):
         super().__init__(env)
         self.swing = HipSwing(env.unwrapped)

@@ -329,6 +329,10 @@ class CompiledSystem:
         #: its address: the same for every CompiledSystem of one compiled model, whose
         #: simulators' calls one batched call can take together
         self.control_batch_addr = ctypes.cast(batch, ctypes.c_void_p).value
+        layout = (ctypes.c_int * 2)()
+        fns["_lib"].control_batch_layout(layout)
+        #: (int64 words per job row, the most threads) of control_run_batch
+        self.control_batch_layout = (int(layout[0]), int(layout[1]))
         n, m, nq, nu = self.n, self.m, self.nq, len(self.unilateral_names)
         #: where the aux vector keeps its entries
         self.aux_layout = AuxLayout(nq, nu, tuple(meta.get("aux_extra", ())))

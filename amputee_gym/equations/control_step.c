@@ -883,3 +883,6 @@ int control_run_batch(int njobs, long long *jobs, int nthreads) {
   TERRAIN = mine;
   return helpers + 1;
 }
+
+/* control_run_batch's row width and thread cap, for its caller to check its own against */
+void control_batch_layout(int *out) { out[0] = CT_JOBW; out[1] = CT_MAXTHREADS; }
