@@ -22,13 +22,13 @@ from threadpoolctl import threadpool_limits
 from ..equations.compiled import FORMULATIONS, compile_model
 from ..gait_lab.walker import WalkerGaitTracker
 from ..model.loader import load_model
-from .job_stepping import JobStepping
 from ..solver.hht import Settings, SolverError, active_rows, setting_problem
 from ..solver.simulator import Simulator
 from ..solver.state import State
 from ..walkers.falls import FALL_HEIGHT, MAX_KNEE_FLEXION_RAD
 from ..walkers.momentum import angular_momentum
 from .actions import ACTION_MODES, MAX_DAMPING_NS_M, Damping, HipTorque, build_action_mode, hydraulic_elements
+from .job_stepping import JobStepping
 from .observations import ObservationLayout
 from .rewards import RENAMED_KEYWORDS, Reward, StepOutcome, resolve_weights
 from .termination import check_fall_limits, env_fall_check

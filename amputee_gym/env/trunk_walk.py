@@ -29,11 +29,11 @@ from threadpoolctl import threadpool_limits
 from ..equations.compiled import FORMULATIONS, compile_model
 from ..model.loader import load_model
 from ..model.terrain import Terrain
-from .job_stepping import JobStepping
 from ..solver.hht import Settings, SolverError
 from ..solver.simulator import Simulator
 from ..solver.state import State
 from .actions import Damping, hydraulic_elements
+from .job_stepping import JobStepping
 from .amputee_walk import (
     MAX_CONTROL_DT_S,
     SIM_DT_RANGE_S,
