@@ -126,6 +126,9 @@ def test_trial_cpus_count_the_vector_env_s_worker_processes():
     assert sw.trial_cpus({"n_envs": 2}) == 2            # SubprocVecEnv: a process per env
     assert sw.trial_cpus({"n_envs": 8, "envs_per_worker": 4}) == 2
     assert sw.trial_cpus({"n_envs": 9, "envs_per_worker": 4}) == 3
+    # BatchedVecEnv: its C threads, no more than it has envs to run on them
+    assert sw.trial_cpus({"n_envs": 8, "batch_threads": 2}) == 2
+    assert sw.trial_cpus({"n_envs": 2, "batch_threads": 8}) == 2
 
 
 def test_a_folder_of_another_sweep_is_refused(tmp_path):
