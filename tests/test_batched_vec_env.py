@@ -273,3 +273,7 @@ def test_step_together_refuses_a_jobs_array_it_cannot_fill():
                 [[0] * 14]):
         with pytest.raises(ValueError, match="jobs: give a C-contiguous int64 array"):
             step_together([env], [np.zeros(1, dtype=np.float32)], jobs=bad)
+    with pytest.raises(ValueError, match="actions: 2 for 1 envs"):
+        step_together([env], [np.zeros(1, dtype=np.float32)] * 2)
+    with pytest.raises(ValueError, match="threads=0"):
+        step_together([env], [np.zeros(1, dtype=np.float32)], threads=0)

@@ -97,6 +97,9 @@ def step_together(envs: list, actions: list, threads: int = 1, jobs: np.ndarray 
     info)``, as its own ``step`` would. ``jobs``: a scratch array of at least
     ``len(envs)`` rows of :data:`JOB_WORDS` int64 words; ``counts``: [batched calls,
     jobs, the most threads a call ran on], updated."""
+    threads = _check_threads(threads)
+    if len(actions) != len(envs):
+        raise ValueError(f"actions: {len(actions)} for {len(envs)} envs; give one action per env")
     if jobs is None:
         jobs = np.zeros((len(envs), JOB_WORDS), dtype=np.int64)
     elif not (isinstance(jobs, np.ndarray) and jobs.dtype == np.int64 and jobs.flags.c_contiguous
