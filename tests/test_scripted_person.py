@@ -26,6 +26,7 @@ from amputee_gym.control.simbicon import (
     walk,
 )
 from amputee_gym.env.trunk_walk import AmputeeWalkTrunkEnv
+from amputee_gym.env.muscles import MUSCLES
 
 
 @pytest.fixture(scope="module")
@@ -247,7 +248,7 @@ def test_the_residual_mode_adds_its_torques_to_the_scripted_person():
     driven from outside, bit for bit over 100 control steps at a drawn command; a
     residual entry a adds a · 0.3 · (the muscle's isometric limit in that direction) to
     the person's feed-forward torque of that muscle alone, as the model's limits give it."""
-    from amputee_gym.env.muscles import MUSCLES, RESIDUAL_FRACTION
+    from amputee_gym.env.muscles import RESIDUAL_FRACTION
 
     base = AmputeeWalkTrunkEnv(action_mode="body_pd", target_speed_m_s=(0.8, 1.1), gait_samples=False)
     res = AmputeeWalkTrunkEnv(action_mode="body_residual", target_speed_m_s=(0.8, 1.1), gait_samples=False)
@@ -281,6 +282,42 @@ def test_the_residual_mode_adds_its_torques_to_the_scripted_person():
             got = {r: res.sim.state.p[i] - u0[r] for r, i in index.items()}
             assert got[role] == pytest.approx(want, rel=1e-12), (role, a)
             assert all(got[r] == 0.0 for r in got if r != role), (role, got)
+
+
+def test_residual_fraction_sets_each_muscles_reach():
+    """``residual_fraction``: a mapping sets the named muscles' reach and leaves the
+    others at 0.3 of their limits; the torque a step adds is a · f · (the muscle's
+    isometric limit in that direction), read back from the parameters it set. Values
+    outside (0, 1], unknown muscles and other modes are refused by name."""
+    fractions = {"hip_sound": 0.1, "knee_sound": 0.05}
+    res = AmputeeWalkTrunkEnv(action_mode="body_residual", target_speed_m_s=1.0, gait_samples=False,
+                              residual_fraction=fractions)
+    limits = {role: (res.model.element(el).tau_max, res.model.element(el).tau_min) for role, el in MUSCLES.items()}
+    index = {role: res.cs.param(f"{el}.u") for role, el in MUSCLES.items()}
+    res.reset(seed=3)
+    zero = np.zeros(4, dtype=np.float32)
+    for _ in range(5):
+        res.step(zero)
+    st = res.get_state()
+    res.step(zero)
+    u0 = {r: res.sim.state.p[i] for r, i in index.items()}
+    for j, role in enumerate(("hip_sound", "hip_prosthetic", "knee_sound", "ankle_sound")):
+        f = fractions.get(role, 0.3)
+        for a in (0.75, -0.5):
+            res.set_state(st)
+            act = zero.copy()
+            act[j] = a
+            res.step(act)
+            tau_max, tau_min = limits[role]
+            got = res.sim.state.p[index[role]] - u0[role]
+            assert got == pytest.approx(f * a * (tau_max if a >= 0 else tau_min), rel=1e-6), (role, a)
+    for bad, names in ((0.0, "residual_fraction=0"), (1.5, "residual_fraction=1.5"),
+                       ({"hip": 0.1}, "'hip'"), ({"knee_sound": -0.2}, "residual_fraction['knee_sound']")):
+        with pytest.raises(ValueError, match="residual_fraction") as e:
+            AmputeeWalkTrunkEnv(action_mode="body_residual", residual_fraction=bad, gait_samples=False)
+        assert names in str(e.value)
+    with pytest.raises(ValueError, match="body_residual"):
+        AmputeeWalkTrunkEnv(action_mode="damping", residual_fraction=0.1, gait_samples=False)
 
 
 def _replay(env, ctl, seed, n):
@@ -396,6 +433,35 @@ def test_the_step_symmetry_term_agrees_with_the_gait_lab_s_step_time_si():
     assert total == pytest.approx(-np.abs(s).sum())
     si = env.gait_report()["step_time_s"]["si_pct"] / 100.0
     assert abs(np.mean(s * (-1.0) ** np.arange(len(s)))) == pytest.approx(abs(si), abs=0.01)
+
+
+@pytest.mark.parametrize("speed", [0.8, 1.1])
+def test_the_toe_clearance_term_agrees_with_the_gait_lab_s_minimum_toe_clearance(speed):
+    """The scripted person for 15 s (seed 1000): each swing's mid-swing clearance from
+    the control steps' samples averages, per foot, to the gait lab's minimum toe
+    clearance from every solver step's samples: within 1 mm on the prosthetic foot
+    (8.2 and 18.0 mm at 0.8 and 1.1 m/s) and 8 mm on the sound foot, which clears by
+    34-43 mm; and the term charges 1 − h/15 mm for each swing under 15 mm."""
+    env = AmputeeWalkTrunkEnv(action_mode="body_pd", target_speed_m_s=speed,
+                              reward_weights={"toe_clearance": 1.0, "forward": 0.0, "energy": 0.0, "alive": 0.0})
+    from amputee_gym.evaluation import scripted_policy
+
+    policy = scripted_policy()
+    obs, _ = env.reset(seed=1000)
+    swings, total = {"sound": [], "prosthetic": []}, 0.0
+    for _ in range(750):
+        obs, r, terminated, _tr, info = env.step(policy(obs, env))
+        for foot, h in env.swing_clearances_m():
+            swings[foot].append(h)
+        total += r
+        assert not terminated
+    assert sum(len(v) for v in swings.values()) == info["heel_strikes"]
+    mtc = env.gait_report()["min_toe_clearance_m"]
+    assert np.nanmean(swings["prosthetic"]) == pytest.approx(mtc["prosthetic"], abs=1e-3)
+    assert np.nanmean(swings["sound"]) == pytest.approx(mtc["intact"], abs=8e-3)
+    h = np.array([x for v in swings.values() for x in v if math.isfinite(x)])
+    assert total == pytest.approx(-np.maximum(0.0, 1.0 - h / 0.015).sum())
+    assert (total < -1.0) == (speed == 0.8)
 
 
 def test_the_step_symmetry_term_is_refused_where_steps_are_not_timed():

@@ -11,6 +11,7 @@ driving only the hips still has a sound knee and ankle.
 from __future__ import annotations
 
 import math
+import reprlib
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -216,31 +217,64 @@ class MusclePD(MuscleTorques):
             (f"target.{m.role}", f"±{PD_TARGET_SPAN_RAD:.4g} from standing", "rad"))]
 
 
-#: the ``body_residual`` mode's reach: a residual entry of ±1 adds this fraction of the
-#: muscle's isometric limit in that direction to the scripted person's torque
+#: the ``body_residual`` mode's default reach: a residual entry of ±1 adds this fraction
+#: of the muscle's isometric limit in that direction to the scripted person's torque
+#: (the trunk env's ``residual_fraction`` sets it per env)
 RESIDUAL_FRACTION = 0.3
+
+
+def check_residual_fraction(value: Any) -> dict[str, float]:
+    """``residual_fraction`` as {muscle role: fraction}: a number in (0, 1] for every
+    muscle, or a mapping from some of :data:`BODY`'s roles to such numbers (the others
+    keep :data:`RESIDUAL_FRACTION`); ValueError naming the entry at fault otherwise."""
+    def fraction(v: Any, where: str) -> float:
+        if not (isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool)
+                and math.isfinite(v) and 0.0 < v <= 1.0):
+            raise ValueError(f"{where}={reprlib.repr(v)} must be a number in (0, 1]: the fraction of the muscle's "
+                             "isometric limit a residual entry of ±1 adds")
+        return float(v)
+
+    if isinstance(value, dict):
+        bad = [k for k in value if k not in BODY]
+        if bad:
+            raise ValueError(f"residual_fraction names {reprlib.repr(bad[0])}; valid muscles: {BODY}")
+        out = {r: RESIDUAL_FRACTION for r in BODY}
+        out.update({r: fraction(v, f"residual_fraction[{r!r}]") for r, v in value.items()})
+        return out
+    f = fraction(value, "residual_fraction")
+    return {r: f for r in BODY}
 
 
 class MuscleResidual(MuscleTorques):
     """One entry per muscle (``body_residual``): a torque added to the scripted person's
-    feed-forward u, ``a · RESIDUAL_FRACTION · τ_max`` for a ≥ 0 and ``a ·
-    RESIDUAL_FRACTION · τ_min`` below [N·m] (+: flexion, dorsiflexion); the person's
-    gains and targets stay, and its P element clips the sum to the muscle's limits. The
-    env applies the person's :class:`MusclePD` part first, in the same control step."""
+    feed-forward u, ``a · f · τ_max`` for a ≥ 0 and ``a · f · τ_min`` below [N·m] (+:
+    flexion, dorsiflexion), f the muscle's residual fraction (the env's
+    ``residual_fraction``, default :data:`RESIDUAL_FRACTION`); the person's gains and
+    targets stay, and its P element clips the sum to the muscle's limits. The env applies
+    the person's :class:`MusclePD` part first, in the same control step."""
 
-    def __init__(self, driven: list[Muscle], held: list[Muscle], balance: tuple[int, int, int, int, float] | None):
+    def __init__(self, driven: list[Muscle], held: list[Muscle], balance: tuple[int, int, int, int, float] | None,
+                 fractions: dict[str, float] | None = None):
         super().__init__(driven, held, balance)
         self.names = tuple(f"residual.{m.role}" for m in driven)
+        fractions = fractions or {r: RESIDUAL_FRACTION for r in BODY}
+        #: per driven muscle, the residual's reach as (flexion, extension) torques [N·m] at a = ±1
+        self.reach = [(fractions[m.role] * m.tau_max, fractions[m.role] * m.tau_min) for m in driven]
+
+    @classmethod
+    def build(cls, model, cs, options):
+        mode = super().build(model, cs, options)
+        return cls(mode.driven, mode.held, mode.balance, options.get("residual_fraction"))
 
     def apply(self, a, p):
         # p[u] holds the person's torque of this control step: the env applies the
         # person's part first (PERSON_MODES)
-        for m, x in zip(self.driven, a):
-            p[m.i_u] += RESIDUAL_FRACTION * x * (m.tau_max if x >= 0 else m.tau_min)
+        for m, (up, down), x in zip(self.driven, self.reach, a):
+            p[m.i_u] += x * (up if x >= 0 else down)
 
     def describe(self):
-        return [(f"residual.{m.role}", f"-{RESIDUAL_FRACTION * m.tau_min:g}..{RESIDUAL_FRACTION * m.tau_max:g} on "
-                 "the scripted person's torque", "N·m") for m in self.driven]
+        return [(f"residual.{m.role}", f"-{down:g}..{up:g} on the scripted person's torque", "N·m")
+                for m, (up, down) in zip(self.driven, self.reach)]
 
 
 class HipTorques(MuscleTorques):

@@ -15,6 +15,8 @@ reported in ``info["reward_terms"]``.
 | ``lead`` | ``−M_g / (m g)`` in single stance: gravity's moment about the stance foot at the step's end, per body weight; on level ground the centre of mass's lead over the stance foot | m | 0 |
 | ``upright`` | ``−θ_HAT²``: the trunk's squared angle from the vertical (envs with a trunk) | rad² | 0 |
 | ``speed_tracking`` | ``−|v − v_cmd|``: the hip speed's distance from the commanded speed (``target_speed_m_s`` of the trunk env; the env refuses a weight without it) | m/s | 0 |
+| ``step_symmetry`` | ``−Σ 2|t₂ − t₁|/(t₁ + t₂)`` over the control step's heel strikes: each new step time t₂ against the step before, t₁ (the trunk env) | 1 | 0 |
+| ``toe_clearance`` | ``−Σ max(0, 1 − h / 15 mm)`` over the swings that ended in the control step, h the foot's mid-swing clearance [m] (the trunk env's ``swing_clearances_m``) | 1 | 0 |
 
 A new term is one function of a :class:`StepOutcome` and one :func:`register` call
 (``docs/extending.md``).
@@ -138,6 +140,18 @@ def step_symmetry(o: StepOutcome) -> float:
     strike ends and t₁ the one before: each pair's step-time symmetry index as a
     fraction, negated [1]."""
     return -sum(2.0 * abs(b - a) / (a + b) for a, b in o.env.step_time_pairs_s())
+
+
+#: the mid-swing clearance [m] below which the ``toe_clearance`` term charges a swing
+CLEARANCE_TARGET_M = 0.015
+
+
+@register("toe_clearance", "1", needs="swing_clearances_m")
+def toe_clearance(o: StepOutcome) -> float:
+    """−Σ max(0, 1 − h / 15 mm) over the swings that ended in the control step, h each
+    swing's mid-swing clearance of the foot above the ground [m]: 0 for a foot that
+    clears 15 mm (:data:`CLEARANCE_TARGET_M`), −1 for one that drags [1]."""
+    return -sum(max(0.0, 1.0 - h / CLEARANCE_TARGET_M) for _f, h in o.env.swing_clearances_m() if math.isfinite(h))
 
 
 def default_weights() -> dict[str, float]:

@@ -43,10 +43,12 @@ from .amputee_walk import (
     _is_number,
 )
 from ..gait_lab.contact_walker import ContactGaitTracker
+from ..gait_lab.measures import minimum_toe_clearance
 from .randomization import Randomization
 from .terrain_draw import TerrainDraw
 from .sensing import KNEE_SENSOR_NAMES, OBSERVATIONS, KneeSensors, Sensing
-from .muscles import MUSCLES, PERSON_MODES, TRUNK_ACTION_MODES, standing_angles
+from .muscles import (MUSCLES, PERSON_MODES, RESIDUAL_FRACTION, TRUNK_ACTION_MODES, check_residual_fraction,
+                      standing_angles)
 from .rewards import Reward, StepOutcome, resolve_weights
 
 #: the HAT's angle from the vertical [rad] outside which the walker has fallen
@@ -57,6 +59,20 @@ HEALTHY_HIP_HEIGHT = 0.6
 #: a contact's normal force above which its foot counts as loaded [N]: the gait
 #: lab's threshold for heel strike and toe-off with contact forces
 LOAD_THRESHOLD_N = 20.0
+
+
+def mid_swing_clearance_m(heights_m: tuple[float, ...]) -> float:
+    """A swing's mid-swing clearance [m] from the foot's heights above the ground, one
+    per control step: the gait lab's minimum toe clearance of those samples (the lowest
+    height between the swing's first and last height maxima, Winter 1992), or where the
+    coarse samples show fewer than two maxima, the lowest height over the middle half
+    of the swing; NaN under four samples."""
+    n = len(heights_m)
+    if n < 4:
+        return float("nan")
+    h = np.asarray(heights_m, dtype=float)
+    mtc = minimum_toe_clearance(np.arange(n, dtype=float), h, -0.5, n - 0.5)
+    return mtc if math.isfinite(mtc) else float(h[n // 4:n - n // 4].min())
 _REPR = reprlib.Repr()
 _REPR.maxstring = _REPR.maxother = 40
 
@@ -126,8 +142,10 @@ class TrunkEpisode:
     """The env's bookkeeping of one episode beside the simulator's state: the hip's
     distance [m], the positive work of the muscles and the hydraulic dissipation [J],
     the heel strikes per foot and the time of each foot's last one [s], whether each
-    foot was loaded at the last control step, and the (previous, new) step times [s] of
-    each heel strike in the last control step that ended a second measured step."""
+    foot was loaded at the last control step, the (previous, new) step times [s] of
+    each heel strike in the last control step that ended a second measured step, each
+    foot's height [m] above the ground at the control steps of its swing so far, and
+    the (foot, mid-swing clearance [m]) of each swing that ended in the last control step."""
 
     distance: float = 0.0
     positive_work: float = 0.0
@@ -137,6 +155,8 @@ class TrunkEpisode:
     loaded: tuple[bool, bool] = (True, True)
     stance_x: float = float("nan")
     step_time_pairs: tuple[tuple[float, float], ...] = ()
+    swing_heights: tuple[tuple[float, ...], tuple[float, ...]] = ((), ())
+    swing_clearances: tuple[tuple[str, float], ...] = ()
 
     @property
     def energy_spent(self) -> float:
@@ -159,7 +179,7 @@ class AmputeeWalkTrunkEnv(JobStepping, gym.Env):
     | ``hips_targets``, ``body_targets``, ``body_targets+damping`` | the same muscles' PD targets (``muscles.TARGET_RANGE_RAD`` about standing, gains ``muscles.TARGET_GAINS``) |
     | ``body_pd`` | each muscle's whole PD law, (u, kp, kd, target) per muscle (:class:`~.muscles.MusclePD`): the scripted person's mode |
     | ``damping`` | c_flex and c_ext only (``damping_bounds``); the scripted person (:mod:`amputee_gym.control.simbicon`, its committed gains) walks, at ``target_speed_m_s`` or 1.1 m/s |
-    | ``body_residual`` | a torque per muscle added to the scripted person's (``muscles.RESIDUAL_FRACTION`` of its limits), the person walking as in ``damping`` |
+    | ``body_residual`` | a torque per muscle added to the scripted person's (``residual_fraction`` of its limits), the person walking as in ``damping`` |
 
     A torque entry a maps to ``a · τ_max`` (a ≥ 0) or ``a · τ_min`` (a < 0), the muscle's
     isometric limits per direction (+: flexion, dorsiflexion).
@@ -184,8 +204,11 @@ class AmputeeWalkTrunkEnv(JobStepping, gym.Env):
     The registry's terms (:mod:`amputee_gym.env.rewards`) with ``reward_weights``:
     ``forward`` (hip speed), ``energy`` (−(Σ positive muscle power + hydraulic
     dissipation)/(m g): positive work per actuator, summed), ``alive``,
-    ``upright`` (−θ_HAT², default weight 0), and ``speed_tracking`` (−|v − v_cmd|,
-    default weight 0; needs ``target_speed_m_s``).
+    ``upright`` (−θ_HAT², default weight 0), ``speed_tracking`` (−|v − v_cmd|,
+    default weight 0; needs ``target_speed_m_s``), ``step_symmetry`` (each heel strike's
+    step-time symmetry index against the step before, negated: :meth:`step_time_pairs_s`)
+    and ``toe_clearance`` (each ended swing's shortfall of mid-swing clearance below 15
+    mm, as a fraction, negated: :meth:`swing_clearances_m`), all three default weight 0.
 
     ## Episode end
 
@@ -218,7 +241,10 @@ class AmputeeWalkTrunkEnv(JobStepping, gym.Env):
     senses: :mod:`~amputee_gym.env.sensing`; default ``"knee_sensors"`` in the
     ``damping`` mode, ``"full"`` otherwise); ``sensing`` (``{"noise_std": σ or {entry:
     σ}, "latency_steps": k}``: Gaussian noise in each entry's unit and a delay of k control
-    steps). The commanded speed and the push are drawn after the start state's noise, and
+    steps); ``residual_fraction`` (``body_residual`` only: the fraction of each muscle's
+    isometric limits that a residual entry of ±1 adds, a number in (0, 1] or a mapping
+    from some of the muscles ``hip_sound``, ``hip_prosthetic``, ``knee_sound``,
+    ``ankle_sound`` to one; default ``muscles.RESIDUAL_FRACTION``, 0.3). The commanded speed and the push are drawn after the start state's noise, and
     the randomisation after them, so the same seed starts the same with or without them.
     Each bad argument raises ValueError naming it.
     """
@@ -235,7 +261,7 @@ class AmputeeWalkTrunkEnv(JobStepping, gym.Env):
                  gait_samples: bool = True, model: str = "amputee_walker_trunk",
                  target_speed_m_s: float | tuple[float, float] | None = None, push: Any = None,
                  randomize: dict[str, Any] | None = None, observation: str | None = None,
-                 sensing: dict[str, Any] | None = None):
+                 sensing: dict[str, Any] | None = None, residual_fraction: Any = None):
         self._kwargs = {k: v for k, v in locals().items() if k not in ("self", "__class__")}
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode={_short(render_mode)}; valid: {self.metadata['render_modes']} or None")
@@ -314,8 +340,16 @@ class AmputeeWalkTrunkEnv(JobStepping, gym.Env):
         b = self._base_state
         self.standing = standing_angles(self.model, self.cs, b.p, b.z, b.zd)
         self.action_mode = action_mode
+        if residual_fraction is not None and action_mode != "body_residual":
+            raise ValueError(f"residual_fraction={_short(residual_fraction)} applies to action_mode='body_residual' "
+                             f"only, not {action_mode!r}; leave it None")
+        #: the ``body_residual`` mode's reach per muscle, {role: fraction of its limits}; None in other modes
+        self.residual_fraction = (check_residual_fraction(RESIDUAL_FRACTION if residual_fraction is None
+                                                          else residual_fraction)
+                                  if action_mode == "body_residual" else None)
         self.actions = TRUNK_ACTION_MODES[action_mode](self.model, self.cs, {
-            "standing": self.standing, "damping_bounds": damping_bounds})
+            "standing": self.standing, "damping_bounds": damping_bounds,
+            "residual_fraction": self.residual_fraction})
         self._action_sets_damping = self.actions.part(Damping) is not None
         self.action_space = spaces.Box(-1.0, 1.0, shape=(self.actions.size,), dtype=np.float32)
         self.damping_bounds = damping_bounds
@@ -373,6 +407,8 @@ class AmputeeWalkTrunkEnv(JobStepping, gym.Env):
                                                                    "ankle_sound")}
         self._i_foot_spring_rate = tuple(cs.index(n, "theta") for n in m.element("foot_spring").nodes)
         self._a_fn = {c: L.index(f"{c}.normal_force") for cs_ in self.contacts.values() for c in cs_}
+        # each foot's contacts' penetrations [m]: the foot's height is minus the largest
+        self._a_delta = {f: [L.index(f"{c}.delta") for c in cs_] for f, cs_ in self.contacts.items()}
         self._a_gx = {c: L.index(f"{c}.grf_x") for cs_ in self.contacts.values() for c in cs_}
         self._a_gy = {c: L.index(f"{c}.grf_y") for cs_ in self.contacts.values() for c in cs_}
         self._masses_x = cs.masses[0::3].copy()  # the episode's (randomize's payload included)
@@ -682,8 +718,15 @@ class AmputeeWalkTrunkEnv(JobStepping, gym.Env):
         loads = self.foot_loads(aux)
         t = sim.state.t
         t_heel, loaded, step_lengths, pairs = list(ep.t_heel), list(ep.loaded), [], []
+        swing, clearances = list(ep.swing_heights), []
         for k, f in enumerate(self.contacts):
             now = loads[f] > LOAD_THRESHOLD_N
+            if not now:
+                swing[k] = swing[k] + (-float(aux["raw"][self._a_delta[f]].max()),)
+            elif not loaded[k]:
+                clearances.append((f, mid_swing_clearance_m(swing[k])))
+            if now:
+                swing[k] = ()
             if now and not loaded[k]:  # a heel strike: the foot loaded again
                 # a step is heel strike to the other foot's heel strike; from the third
                 # strike on, the step this one ends and the one before are both measured
@@ -698,6 +741,7 @@ class AmputeeWalkTrunkEnv(JobStepping, gym.Env):
                 ep.stance_x = x_new
             loaded[k] = now
         ep.t_heel, ep.loaded, ep.step_time_pairs = tuple(t_heel), tuple(loaded), tuple(pairs)
+        ep.swing_heights, ep.swing_clearances = (swing[0], swing[1]), tuple(clearances)
         healthy, why = self.is_healthy(aux)
         terminated = (not healthy and self.terminate_when_unhealthy) or solver_error is not None
         reward, terms = self.reward(StepOutcome(
@@ -740,6 +784,13 @@ class AmputeeWalkTrunkEnv(JobStepping, gym.Env):
         where both steps were measured (from an episode's third heel strike on); a step
         is one foot's heel strike to the other's."""
         return self.episode.step_time_pairs
+
+    def swing_clearances_m(self) -> tuple[tuple[str, float], ...]:
+        """(foot, mid-swing clearance [m]) of each swing that ended with a heel strike in
+        the last control step: :func:`mid_swing_clearance_m` of the foot's heights above
+        the ground at the control steps of that swing (NaN for a swing of under four
+        control steps)."""
+        return self.episode.swing_clearances
 
     def commanded_speed_m_s(self) -> float | None:
         """The episode's commanded speed [m/s] (``target_speed_m_s``), or None if none is set."""
