@@ -62,6 +62,37 @@ def test_each_terrain_kind_is_what_it_says():
     assert not r.fixed and TerrainDraw.build({"kind": "step_down", "depth_m": 0.07, "x_m": 4.0}).fixed
 
 
+def test_a_terrain_mix_draws_each_part_with_its_probability():
+    """``kind: mix``: over 2000 draws each part comes up within 4 binomial SDs of its
+    weight's share, a drawn part is that part's own draw (a step down at its place, a
+    level walkway), and the same generator replays the same terrains."""
+    mix = TerrainDraw.build({"kind": "mix", "weights": [1, 3], "of": [
+        {"kind": "flat"}, {"kind": "step_down", "depth_m": 0.1, "x_m": [4, 5]}]})
+    rng = np.random.default_rng(5)
+    draws = [mix.draw(rng) for _ in range(2000)]
+    steps = [t for t in draws if len(t.y) > 1]
+    n, p = len(draws), 0.75
+    assert abs(len(steps) - n * p) < 4 * math.sqrt(n * p * (1 - p))
+    assert all(t.height(5.2) == pytest.approx(-0.1, abs=1e-12) and t.height(3.9) == pytest.approx(0.0, abs=1e-12)
+               for t in steps[:20])
+    assert not mix.fixed and TerrainDraw.build({"kind": "mix", "of": [{"kind": "flat"}]}).fixed
+    again = np.random.default_rng(5)
+    assert [mix.draw(again) for _ in range(50)] == draws[:50]
+
+
+@pytest.mark.parametrize("spec, words", [
+    ({"kind": "mix", "of": []}, "list of 1 to 64"),
+    ({"kind": "mix", "of": [{"kind": "flat"}], "weights": [1, 2]}, "'weights' must be 1 numbers"),
+    ({"kind": "mix", "of": [{"kind": "flat"}, {"kind": "slope"}]}, "of[1]"),
+    ({"kind": "mix", "of": [{"kind": "mix", "of": [{"kind": "flat"}]}]}, "not another mix"),
+    ({"kind": "mix", "of": [{"kind": "flat"}], "p": [1]}, "unknown ['p']"),
+])
+def test_a_bad_terrain_mix_names_the_entry(spec, words):
+    with pytest.raises(ValueError) as e:
+        AmputeeWalkTrunkEnv(action_mode="damping", gait_samples=False, terrain=spec)
+    assert words in str(e.value)
+
+
 @pytest.mark.parametrize("spec, words", [
     ({"kind": "stairs"}, "'kind' one of"),
     ({"kind": "slope"}, "missing ['angle_deg']"),

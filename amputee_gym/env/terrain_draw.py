@@ -13,6 +13,7 @@ starts standing there) and runs ``length_m`` [m] (default 40). A number is fixed
 | ``slopes`` | ``angle_deg``, ``segment_m`` | a grade drawn for each segment of drawn length: slopes that change along the walkway, corners rounded over 0.1 m |
 | ``rough`` | ``rms_m``, ``correlation_m`` | a Gaussian rough profile (``Terrain.rough``), a new seed per episode |
 | ``step_down`` | ``depth_m``, ``x_m`` | one step down of ``depth_m`` [m] at ``x_m`` [m], the riser 1 cm wide |
+| ``mix`` | ``of``, ``weights`` | one of the mappings in ``of`` (each of a kind above), drawn per episode with the probabilities ``weights`` (default equal; any positive numbers, normalised) |
 
 Steps up are not offered: the walker's observations carry no view of the ground ahead,
 and a blind walker with 1–2 cm of toe clearance trips on a riser.
@@ -56,11 +57,13 @@ class TerrainDraw:
     fields: dict[str, tuple[float, float]]  # field -> (low, high); equal for a fixed value
 
     @classmethod
-    def build(cls, spec: Any) -> "TerrainDraw":
+    def build(cls, spec: Any) -> "TerrainDraw | TerrainMix":
         where = f"terrain={_REPR.repr(spec)}"
+        if isinstance(spec, dict) and spec.get("kind") == "mix":
+            return TerrainMix.build(spec)
         if not isinstance(spec, dict) or spec.get("kind") not in TERRAIN_KINDS:
             raise ValueError(f"{where} must be a Terrain, None (level ground) or a mapping with 'kind' one of "
-                             f"{list(TERRAIN_KINDS)}")
+                             f"{list(TERRAIN_KINDS) + ['mix']}")
         kind = spec["kind"]
         allowed = {**TERRAIN_KINDS[kind], **COMMON_FIELDS}
         unknown = sorted(str(k) for k in spec if k != "kind" and k not in allowed)
@@ -117,3 +120,49 @@ class TerrainDraw:
                                  seed=int(rng.integers(2 ** 31)), x_end_m=length, flat_until_m=x0)
         depth, at = self._value("depth_m", rng), self._value("x_m", rng)
         return Terrain.step(at, -depth, width_m=0.01, x_end_m=max(length, at + 1.0))
+
+
+@dataclass(frozen=True)
+class TerrainMix:
+    """A validated ``{"kind": "mix", "of": [mapping, ...], "weights": [w, ...]}``:
+    :meth:`draw` picks one of its terrain draws per episode, then draws that."""
+
+    parts: tuple[TerrainDraw, ...]
+    probabilities: tuple[float, ...]
+
+    @classmethod
+    def build(cls, spec: dict) -> "TerrainMix":
+        where = f"terrain={_REPR.repr(spec)}"
+        unknown = sorted(str(k) for k in spec if k not in ("kind", "of", "weights"))
+        if unknown:
+            raise ValueError(f"{where}: kind 'mix' takes ['of', 'weights']; unknown {unknown}")
+        of = spec.get("of")
+        if not (isinstance(of, (list, tuple)) and 1 <= len(of) <= 64):
+            raise ValueError(f"{where}: 'of' must be a list of 1 to 64 terrain mappings")
+        if any(isinstance(o, dict) and o.get("kind") == "mix" for o in of):
+            raise ValueError(f"{where}: a mix's 'of' holds terrain kinds {list(TERRAIN_KINDS)}, not another mix")
+        parts = []
+        for i, o in enumerate(of):
+            try:
+                parts.append(TerrainDraw.build(o))
+            except ValueError as e:
+                raise ValueError(f"terrain 'mix', of[{i}]: {e}") from None
+        parts = tuple(parts)
+        w = spec.get("weights", [1.0] * len(parts))
+        if not (isinstance(w, (list, tuple)) and len(w) == len(parts) and all(_number(x) and x >= 0 for x in w)
+                and sum(w) > 0):
+            raise ValueError(f"{where}: 'weights' must be {len(parts)} numbers >= 0, one per entry of 'of', "
+                             "not all 0")
+        total = float(sum(w))
+        return cls(parts, tuple(float(x) / total for x in w))
+
+    @property
+    def fixed(self) -> bool:
+        """Whether every episode gets the same terrain."""
+        live = [p for p, q in zip(self.parts, self.probabilities) if q > 0]
+        return len(live) == 1 and live[0].fixed
+
+    def draw(self, rng: np.random.Generator) -> Terrain:
+        """One episode's terrain: the part drawn from ``rng``, then that part's draws."""
+        k = int(rng.choice(len(self.parts), p=self.probabilities)) if len(self.parts) > 1 else 0
+        return self.parts[k].draw(rng)
