@@ -202,10 +202,10 @@ class _Batching:
                 w.__dict__.pop("action", None)
             self._given = []
             for env in self._raw:
-                env._ready_step = None
+                env.drop_ready_step()
 
     def _check_taken(self, i: int) -> None:
-        if self._raw[i]._ready_step is not None:
+        if self._raw[i].ready_step_waiting:
             raise RuntimeError(f"env {i}'s wrappers did not step it: a batched vector env needs each wrapper to call "
                                "the inner step() once per step")
 

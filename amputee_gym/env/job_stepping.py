@@ -36,3 +36,12 @@ class JobStepping:
         if self._ready_step is not None:
             raise RuntimeError("a batched step's result is waiting already; step() must take it first")
         self._ready_step = result
+
+    @property
+    def ready_step_waiting(self) -> bool:
+        """Whether a result from :meth:`take_ready_step` waits for the next :meth:`step`."""
+        return self._ready_step is not None
+
+    def drop_ready_step(self) -> None:
+        """Discard a waiting result, if any (a batched step whose wrappers did not finish)."""
+        self._ready_step = None
