@@ -266,22 +266,37 @@ def test_the_residual_mode_adds_its_torques_to_the_scripted_person():
         assert (rb, tb) == (rr_, tr)
     assert ib["distance_m"] > 0.5
     # the feed-forward torques a step applies, read back from the parameters it set
-    limits = {role: (res.model.element(el).tau_max, res.model.element(el).tau_min) for role, el in MUSCLES.items()}
-    index = {role: res.cs.param(f"{el}.u") for role, el in MUSCLES.items()}
-    st = res.get_state()
-    res.step(zero)
-    u0 = {r: res.sim.state.p[i] for r, i in index.items()}
+    limits = _muscle_limits(res)
+    for (role, a), got in _residual_torques(res, (0.5, -1.0)).items():
+        tau_max, tau_min = limits[role]
+        want = RESIDUAL_FRACTION * float(np.float32(a)) * (tau_max if a >= 0 else tau_min)
+        assert got[role] == pytest.approx(want, rel=1e-12), (role, a)
+        assert all(got[r] == 0.0 for r in got if r != role), (role, got)
+
+
+def _muscle_limits(env):
+    """{muscle role: (τ_max, τ_min)} [N·m], the model's isometric limits."""
+    return {role: (env.model.element(el).tau_max, env.model.element(el).tau_min) for role, el in MUSCLES.items()}
+
+
+def _residual_torques(env, amplitudes):
+    """{(role, a): {role: Δu [N·m]}}: from the env's current state, the feed-forward
+    torques one step sets with residual entry a on that muscle alone, less those of a
+    zero action, read back from the parameters the step set."""
+    index = {role: env.cs.param(f"{el}.u") for role, el in MUSCLES.items()}
+    zero = np.zeros(4, dtype=np.float32)
+    st = env.get_state()
+    env.step(zero)
+    u0 = {r: env.sim.state.p[i] for r, i in index.items()}
+    out = {}
     for j, role in enumerate(("hip_sound", "hip_prosthetic", "knee_sound", "ankle_sound")):
-        for a in (0.5, -1.0):
-            res.set_state(st)
+        for a in amplitudes:
+            env.set_state(st)
             act = zero.copy()
             act[j] = a
-            res.step(act)
-            tau_max, tau_min = limits[role]
-            want = RESIDUAL_FRACTION * float(np.float32(a)) * (tau_max if a >= 0 else tau_min)
-            got = {r: res.sim.state.p[i] - u0[r] for r, i in index.items()}
-            assert got[role] == pytest.approx(want, rel=1e-12), (role, a)
-            assert all(got[r] == 0.0 for r in got if r != role), (role, got)
+            env.step(act)
+            out[role, a] = {r: env.sim.state.p[i] - u0[r] for r, i in index.items()}
+    return out
 
 
 def test_residual_fraction_sets_each_muscles_reach():
@@ -292,25 +307,15 @@ def test_residual_fraction_sets_each_muscles_reach():
     fractions = {"hip_sound": 0.1, "knee_sound": 0.05}
     res = AmputeeWalkTrunkEnv(action_mode="body_residual", target_speed_m_s=1.0, gait_samples=False,
                               residual_fraction=fractions)
-    limits = {role: (res.model.element(el).tau_max, res.model.element(el).tau_min) for role, el in MUSCLES.items()}
-    index = {role: res.cs.param(f"{el}.u") for role, el in MUSCLES.items()}
+    limits = _muscle_limits(res)
     res.reset(seed=3)
-    zero = np.zeros(4, dtype=np.float32)
     for _ in range(5):
-        res.step(zero)
-    st = res.get_state()
-    res.step(zero)
-    u0 = {r: res.sim.state.p[i] for r, i in index.items()}
-    for j, role in enumerate(("hip_sound", "hip_prosthetic", "knee_sound", "ankle_sound")):
-        f = fractions.get(role, 0.3)
-        for a in (0.75, -0.5):
-            res.set_state(st)
-            act = zero.copy()
-            act[j] = a
-            res.step(act)
-            tau_max, tau_min = limits[role]
-            got = res.sim.state.p[index[role]] - u0[role]
-            assert got == pytest.approx(f * a * (tau_max if a >= 0 else tau_min), rel=1e-6), (role, a)
+        res.step(np.zeros(4, dtype=np.float32))
+    for (role, a), got in _residual_torques(res, (0.75, -0.5)).items():
+        tau_max, tau_min = limits[role]
+        want = fractions.get(role, 0.3) * a * (tau_max if a >= 0 else tau_min)
+        assert got[role] == pytest.approx(want, rel=1e-9), (role, a)
+        assert all(got[r] == 0.0 for r in got if r != role), (role, got)
     for bad, names in ((0.0, "residual_fraction=0"), (1.5, "residual_fraction=1.5"),
                        ({"hip": 0.1}, "'hip'"), ({"knee_sound": -0.2}, "residual_fraction['knee_sound']")):
         with pytest.raises(ValueError, match="residual_fraction") as e:
