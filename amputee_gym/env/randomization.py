@@ -25,6 +25,8 @@ from typing import Any
 
 import numpy as np
 
+from .ranges import as_range
+
 #: key -> (what it is, unit, the widest range accepted)
 RANDOMIZE_KEYS: dict[str, tuple[str, str, tuple[float, float]]] = {
     "body_mass_kg": ("the body's mass", "kg", (0.0, 200.0)),
@@ -34,10 +36,6 @@ RANDOMIZE_KEYS: dict[str, tuple[str, str, tuple[float, float]]] = {
 }
 _REPR = reprlib.Repr()
 _REPR.maxstring = _REPR.maxother = 60
-
-
-def _number(v: Any) -> bool:
-    return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool) and math.isfinite(v)
 
 
 @dataclass(frozen=True)
@@ -69,12 +67,10 @@ class Randomization:
         ranges: dict[str, tuple[float, float]] = {}
         for key, rng in spec.items():
             what, unit, (lo_ok, hi_ok) = RANDOMIZE_KEYS[key]
-            if _number(rng):
-                rng = (rng, rng)
-            if not (isinstance(rng, (tuple, list)) and len(rng) == 2 and all(_number(x) for x in rng)
-                    and rng[0] <= rng[1]):
+            pair = as_range(rng)
+            if pair is None:
                 raise ValueError(f"{where}: {key} must be (low, high) with low <= high, {what} [{unit}]")
-            lo, hi = float(rng[0]), float(rng[1])
+            lo, hi = pair
             if key == "body_mass_kg":
                 if "payload.m" not in params:
                     raise ValueError(f"{where}: body_mass_kg needs a point mass 'payload' with a runtime mass in "

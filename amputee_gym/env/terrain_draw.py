@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from ..model.terrain import Terrain
+from .ranges import as_range, is_number
 
 #: kind -> {field: (low bound, high bound, unit)}
 TERRAIN_KINDS: dict[str, dict[str, tuple[float, float, str]]] = {
@@ -43,10 +44,6 @@ COMMON_FIELDS: dict[str, tuple[float, float, str]] = {"flat_until_m": (0.3, 50.0
 DEFAULTS = {"flat_until_m": 0.5, "length_m": 40.0}
 _REPR = reprlib.Repr()
 _REPR.maxstring = _REPR.maxother = 80
-
-
-def _number(v: Any) -> bool:
-    return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool) and math.isfinite(v)
 
 
 @dataclass(frozen=True)
@@ -72,14 +69,11 @@ class TerrainDraw:
             raise ValueError(f"{where}: kind {kind!r} takes {list(allowed)}; unknown {unknown}, missing {missing}")
         fields = {}
         for k, (lo_ok, hi_ok, unit) in allowed.items():
-            v = spec.get(k, DEFAULTS.get(k))
-            if _number(v):
-                v = (v, v)
-            if not (isinstance(v, (tuple, list)) and len(v) == 2 and all(_number(x) for x in v)
-                    and lo_ok <= v[0] <= v[1] <= hi_ok):
+            v = as_range(spec.get(k, DEFAULTS.get(k)))
+            if v is None or not lo_ok <= v[0] <= v[1] <= hi_ok:
                 raise ValueError(f"{where}: {k} must be a number or a (low, high) range within "
                                  f"[{lo_ok:g}, {hi_ok:g}] {unit}")
-            fields[k] = (float(v[0]), float(v[1]))
+            fields[k] = v
         if kind == "step_down" and fields["x_m"][0] < fields["flat_until_m"][1] + 0.1:
             raise ValueError(f"{where}: x_m must start at least 0.1 m past flat_until_m (the level start)")
         if fields["flat_until_m"][1] + 1.0 > fields["length_m"][0]:
@@ -149,7 +143,7 @@ class TerrainMix:
                 raise ValueError(f"terrain 'mix', of[{i}]: {e}") from None
         parts = tuple(parts)
         w = spec.get("weights", [1.0] * len(parts))
-        if not (isinstance(w, (list, tuple)) and len(w) == len(parts) and all(_number(x) and x >= 0 for x in w)
+        if not (isinstance(w, (list, tuple)) and len(w) == len(parts) and all(is_number(x) and x >= 0 for x in w)
                 and sum(w) > 0):
             raise ValueError(f"{where}: 'weights' must be {len(parts)} numbers >= 0, one per entry of 'of', "
                              "not all 0")
