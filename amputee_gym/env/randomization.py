@@ -18,7 +18,6 @@ env without ``randomize`` gives the episodes it gave before.
 
 from __future__ import annotations
 
-import math
 import reprlib
 from dataclasses import dataclass
 from typing import Any
