@@ -42,7 +42,8 @@ ENV_KEYS = ("target_speed_m_s", "terrain", "push", "randomize", "sensing", "damp
 #: how its actions map to the device (these win over the battery's), and its sensing (the
 #: battery's, where a condition sets one, wins: a condition may test noise); nothing else of
 #: the controller's training env (its terrain, pushes, randomisation) reaches a condition
-CONTROLLER_KEYS = ("model", "observation", "control_dt", "sim_dt", "damping_bounds", "formulation", "solver")
+CONTROLLER_KEYS = ("model", "observation", "control_dt", "sim_dt", "damping_bounds", "residual_fraction", "formulation",
+                   "solver")
 SENSING_KEYS = ("sensing",)
 
 

@@ -84,10 +84,15 @@ def test_a_terrain_mix_draws_each_part_with_its_probability():
     ({"kind": "mix", "of": []}, "list of 1 to 64"),
     ({"kind": "mix", "of": [{"kind": "flat"}], "weights": [1, 2]}, "'weights' must be 1 numbers"),
     ({"kind": "mix", "of": [{"kind": "flat"}, {"kind": "slope"}]}, "of[1]"),
-    ({"kind": "mix", "of": [{"kind": "mix", "of": [{"kind": "flat"}]}]}, "not another mix"),
+    ({"kind": "mix", "of": [{"kind": "mix", "of": [{"kind": "flat"}]}]}, "or another mix"),
+    ({"kind": "mix", "of": [{"kind": "flat"}, None]}, "of[1]=None"),
+    ({"kind": "mix", "of": [{"kind": "flat"}, {"kind": "flat"}], "weights": [1e308, 1e308]}, None),
     ({"kind": "mix", "of": [{"kind": "flat"}], "p": [1]}, "unknown ['p']"),
 ])
 def test_a_bad_terrain_mix_names_the_entry(spec, words):
+    if words is None:  # huge weights are normalised without overflow
+        assert TerrainDraw.build(spec).probabilities == (0.5, 0.5)
+        return
     with pytest.raises(ValueError) as e:
         AmputeeWalkTrunkEnv(action_mode="damping", gait_samples=False, terrain=spec)
     assert words in str(e.value)
@@ -201,6 +206,13 @@ def test_a_trained_controller_brings_what_it_senses_and_nothing_of_its_training_
     assert level == {"observation": "full", "damping_bounds": (0.0, 2000.0), "sensing": {"noise_std": 0.0},
                      "target_speed_m_s": 1.1, "action_mode": "damping"}
     assert b.condition_kwargs("step", "damping", trained)["terrain"] == TINY["conditions"]["step"]["terrain"]
+    # a residual person's reach is how its actions map to the muscles: judged as trained
+    person = {"id": "AmputeeWalkTrunk-v0", "action_mode": "body_residual", "residual_fraction": 0.1,
+              "observation": "full"}
+    kw = b.condition_kwargs("level", "body_residual", person)
+    assert kw["residual_fraction"] == 0.1
+    env = AmputeeWalkTrunkEnv(**kw, gait_samples=False)
+    assert set(env.residual_fraction.values()) == {0.1}
 
 
 def test_the_committed_batteries_load():

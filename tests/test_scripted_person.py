@@ -9,6 +9,7 @@ baseline driven from outside, step for step.
 
 from __future__ import annotations
 
+import copy
 import math
 
 import numpy as np
@@ -317,12 +318,18 @@ def test_residual_fraction_sets_each_muscles_reach():
         assert got[role] == pytest.approx(want, rel=1e-9), (role, a)
         assert all(got[r] == 0.0 for r in got if r != role), (role, got)
     for bad, names in ((0.0, "residual_fraction=0"), (1.5, "residual_fraction=1.5"),
-                       ({"hip": 0.1}, "'hip'"), ({"knee_sound": -0.2}, "residual_fraction['knee_sound']")):
+                       ({"hip": 0.1}, "'hip'"), ({"knee_sound": -0.2}, "residual_fraction['knee_sound']"),
+                       (10 ** 400, "residual_fraction=1000"), (float("nan"), "residual_fraction=nan")):
         with pytest.raises(ValueError, match="residual_fraction") as e:
             AmputeeWalkTrunkEnv(action_mode="body_residual", residual_fraction=bad, gait_samples=False)
         assert names in str(e.value)
     with pytest.raises(ValueError, match="body_residual"):
         AmputeeWalkTrunkEnv(action_mode="damping", residual_fraction=0.1, gait_samples=False)
+    # the env keeps its own copy: a caller's later change to the mapping reaches neither
+    # the env nor the copies rebuilt from its arguments
+    fractions["hip_sound"], fractions["bogus"] = 0.9, 1.0
+    assert res.residual_fraction["hip_sound"] == 0.1
+    assert copy.deepcopy(res).residual_fraction["hip_sound"] == 0.1
 
 
 def _replay(env, ctl, seed, n):
@@ -465,7 +472,7 @@ def test_the_toe_clearance_term_agrees_with_the_gait_lab_s_minimum_toe_clearance
     assert np.nanmean(swings["prosthetic"]) == pytest.approx(mtc["prosthetic"], abs=1e-3)
     assert np.nanmean(swings["sound"]) == pytest.approx(mtc["intact"], abs=8e-3)
     h = np.array([x for v in swings.values() for x in v if math.isfinite(x)])
-    assert total == pytest.approx(-np.maximum(0.0, 1.0 - h / 0.015).sum())
+    assert total == pytest.approx(-np.clip(1.0 - h / 0.015, 0.0, 1.0).sum())
     assert (total < -1.0) == (speed == 0.8)
 
 

@@ -9,6 +9,7 @@ physics depends on; the env adds its episode's bookkeeping (:class:`Episode`).
 
 from __future__ import annotations
 
+import copy
 import math
 import reprlib
 from dataclasses import dataclass, replace
@@ -319,6 +320,9 @@ class AmputeeWalkEnv(JobStepping, gym.Env):
         self.episode = Episode()
         self._events_seen = 0
         self.last_action = np.zeros(self.action_space.shape, dtype=np.float64)
+        # the arguments a copy is rebuilt from: the env's own, so that a caller who later
+        # changes a mapping it passed changes neither this env nor its copies
+        self._kwargs = copy.deepcopy(self._kwargs)
 
     # ---------------------------------------------------------------------------------
     def obs_index(self, name: str) -> int:

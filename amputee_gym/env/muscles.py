@@ -12,12 +12,14 @@ from __future__ import annotations
 
 import math
 import reprlib
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .actions import ActionMode, Damping, composite
+from .ranges import is_number
 
 if TYPE_CHECKING:
     from ..equations.compiled import CompiledSystem
@@ -228,14 +230,13 @@ def check_residual_fraction(value: Any) -> dict[str, float]:
     muscle, or a mapping from some of :data:`BODY`'s roles to such numbers (the others
     keep :data:`RESIDUAL_FRACTION`); ValueError naming the entry at fault otherwise."""
     def fraction(v: Any, where: str) -> float:
-        if not (isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool)
-                and math.isfinite(v) and 0.0 < v <= 1.0):
+        if not (is_number(v) and 0.0 < v <= 1.0):
             raise ValueError(f"{where}={reprlib.repr(v)} must be a number in (0, 1]: the fraction of the muscle's "
                              "isometric limit a residual entry of ±1 adds")
         return float(v)
 
-    if isinstance(value, dict):
-        bad = [k for k in value if k not in BODY]
+    if isinstance(value, Mapping):
+        bad = [k for k in value if not (isinstance(k, str) and k in BODY)]
         if bad:
             raise ValueError(f"residual_fraction names {reprlib.repr(bad[0])}; valid muscles: {BODY}")
         out = {r: RESIDUAL_FRACTION for r in BODY}

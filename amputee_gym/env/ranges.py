@@ -10,8 +10,13 @@ import numpy as np
 
 
 def is_number(v: Any) -> bool:
-    """A finite int or float (numpy's included), not a bool."""
-    return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool) and math.isfinite(v)
+    """A finite int or float (numpy's included), not a bool; an int too large for a float is not."""
+    if not isinstance(v, (int, float, np.integer, np.floating)) or isinstance(v, (bool, np.bool_)):
+        return False
+    try:
+        return math.isfinite(v)
+    except OverflowError:
+        return False
 
 
 def as_range(v: Any) -> tuple[float, float] | None:

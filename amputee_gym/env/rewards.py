@@ -16,7 +16,7 @@ reported in ``info["reward_terms"]``.
 | ``upright`` | ``−θ_HAT²``: the trunk's squared angle from the vertical (envs with a trunk) | rad² | 0 |
 | ``speed_tracking`` | ``−|v − v_cmd|``: the hip speed's distance from the commanded speed (``target_speed_m_s`` of the trunk env; the env refuses a weight without it) | m/s | 0 |
 | ``step_symmetry`` | ``−Σ 2|t₂ − t₁|/(t₁ + t₂)`` over the control step's heel strikes: each new step time t₂ against the step before, t₁ (the trunk env) | 1 | 0 |
-| ``toe_clearance`` | ``−Σ max(0, 1 − h / 15 mm)`` over the swings that ended in the control step, h the foot's mid-swing clearance [m] (the trunk env's ``swing_clearances_m``) | 1 | 0 |
+| ``toe_clearance`` | ``−Σ min(1, max(0, 1 − h / 15 mm))`` over the swings that ended in the control step, h the foot's mid-swing clearance [m] (the trunk env's ``swing_clearances_m``; swings of under four control steps not counted) | 1 | 0 |
 
 A new term is one function of a :class:`StepOutcome` and one :func:`register` call
 (``docs/extending.md``).
@@ -148,10 +148,13 @@ CLEARANCE_TARGET_M = 0.015
 
 @register("toe_clearance", "1", needs="swing_clearances_m")
 def toe_clearance(o: StepOutcome) -> float:
-    """−Σ max(0, 1 − h / 15 mm) over the swings that ended in the control step, h each
-    swing's mid-swing clearance of the foot above the ground [m]: 0 for a foot that
-    clears 15 mm (:data:`CLEARANCE_TARGET_M`), −1 for one that drags [1]."""
-    return -sum(max(0.0, 1.0 - h / CLEARANCE_TARGET_M) for _f, h in o.env.swing_clearances_m() if math.isfinite(h))
+    """−Σ min(1, max(0, 1 − h / 15 mm)) over the swings that ended in the control step,
+    h each swing's mid-swing clearance of the foot above the ground [m]: 0 for a foot
+    that clears 15 mm (:data:`CLEARANCE_TARGET_M`), −1 for one that reaches the ground
+    in mid-swing. A swing is the foot's time at or below the load threshold of a heel
+    strike (20 N); one of under four control steps has no clearance and costs nothing [1]."""
+    return -sum(min(1.0, max(0.0, 1.0 - h / CLEARANCE_TARGET_M))
+                for _f, h in o.env.swing_clearances_m() if math.isfinite(h))
 
 
 def default_weights() -> dict[str, float]:

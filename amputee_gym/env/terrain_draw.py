@@ -13,7 +13,7 @@ starts standing there) and runs ``length_m`` [m] (default 40). A number is fixed
 | ``slopes`` | ``angle_deg``, ``segment_m`` | a grade drawn for each segment of drawn length: slopes that change along the walkway, corners rounded over 0.1 m |
 | ``rough`` | ``rms_m``, ``correlation_m`` | a Gaussian rough profile (``Terrain.rough``), a new seed per episode |
 | ``step_down`` | ``depth_m``, ``x_m`` | one step down of ``depth_m`` [m] at ``x_m`` [m], the riser 1 cm wide |
-| ``mix`` | ``of``, ``weights`` | one of the mappings in ``of`` (each of a kind above), drawn per episode with the probabilities ``weights`` (default equal; any positive numbers, normalised) |
+| ``mix`` | ``of``, ``weights`` | one of the mappings in ``of`` (each of a kind above), drawn per episode with the probabilities ``weights`` (default equal; numbers >= 0, not all 0, normalised) |
 
 Steps up are not offered: the walker's observations carry no view of the ground ahead,
 and a blind walker with 1–2 cm of toe clearance trips on a riser.
@@ -56,9 +56,10 @@ class TerrainDraw:
     @classmethod
     def build(cls, spec: Any) -> "TerrainDraw | TerrainMix":
         where = f"terrain={_REPR.repr(spec)}"
-        if isinstance(spec, dict) and spec.get("kind") == "mix":
+        kind = spec.get("kind") if isinstance(spec, dict) else None
+        if isinstance(kind, str) and kind == "mix":
             return TerrainMix.build(spec)
-        if not isinstance(spec, dict) or spec.get("kind") not in TERRAIN_KINDS:
+        if not (isinstance(kind, str) and kind in TERRAIN_KINDS):
             raise ValueError(f"{where} must be a Terrain, None (level ground) or a mapping with 'kind' one of "
                              f"{list(TERRAIN_KINDS) + ['mix']}")
         kind = spec["kind"]
@@ -129,14 +130,15 @@ class TerrainMix:
         where = f"terrain={_REPR.repr(spec)}"
         unknown = sorted(str(k) for k in spec if k not in ("kind", "of", "weights"))
         if unknown:
-            raise ValueError(f"{where}: kind 'mix' takes ['of', 'weights']; unknown {unknown}")
+            raise ValueError(f"{where}: kind 'mix' takes ['of', 'weights']; unknown {_REPR.repr(unknown)}")
         of = spec.get("of")
         if not (isinstance(of, (list, tuple)) and 1 <= len(of) <= 64):
             raise ValueError(f"{where}: 'of' must be a list of 1 to 64 terrain mappings")
-        if any(isinstance(o, dict) and o.get("kind") == "mix" for o in of):
-            raise ValueError(f"{where}: a mix's 'of' holds terrain kinds {list(TERRAIN_KINDS)}, not another mix")
         parts = []
         for i, o in enumerate(of):
+            if not (isinstance(o, dict) and isinstance(o.get("kind"), str) and o["kind"] in TERRAIN_KINDS):
+                raise ValueError(f"terrain 'mix', of[{i}]={_REPR.repr(o)} must be a mapping with 'kind' one of "
+                                 f"{list(TERRAIN_KINDS)} (not a Terrain, None or another mix)")
             try:
                 parts.append(TerrainDraw.build(o))
             except ValueError as e:
@@ -147,8 +149,9 @@ class TerrainMix:
                 and sum(w) > 0):
             raise ValueError(f"{where}: 'weights' must be {len(parts)} numbers >= 0, one per entry of 'of', "
                              "not all 0")
-        total = float(sum(w))
-        return cls(parts, tuple(float(x) / total for x in w))
+        top = float(max(w))
+        scaled = [float(x) / top for x in w]  # at most 1 each: their sum cannot overflow
+        return cls(parts, tuple(x / sum(scaled) for x in scaled))
 
     @property
     def fixed(self) -> bool:

@@ -16,8 +16,10 @@ The env follows Gymnasium's Walker2d-v5 in its parts: :meth:`_get_obs`,
 
 from __future__ import annotations
 
+import copy
 import math
 import reprlib
+from types import MappingProxyType
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -343,10 +345,11 @@ class AmputeeWalkTrunkEnv(JobStepping, gym.Env):
         if residual_fraction is not None and action_mode != "body_residual":
             raise ValueError(f"residual_fraction={_short(residual_fraction)} applies to action_mode='body_residual' "
                              f"only, not {action_mode!r}; leave it None")
-        #: the ``body_residual`` mode's reach per muscle, {role: fraction of its limits}; None in other modes
-        self.residual_fraction = (check_residual_fraction(RESIDUAL_FRACTION if residual_fraction is None
-                                                          else residual_fraction)
-                                  if action_mode == "body_residual" else None)
+        #: the ``body_residual`` mode's reach per muscle, {role: fraction of its limits}
+        #: (read-only); None in other modes
+        self.residual_fraction = (MappingProxyType(check_residual_fraction(
+            RESIDUAL_FRACTION if residual_fraction is None else residual_fraction))
+            if action_mode == "body_residual" else None)
         self.actions = TRUNK_ACTION_MODES[action_mode](self.model, self.cs, {
             "standing": self.standing, "damping_bounds": damping_bounds,
             "residual_fraction": self.residual_fraction})
@@ -370,6 +373,11 @@ class AmputeeWalkTrunkEnv(JobStepping, gym.Env):
         self._step_count = 0
         self._setup_person()
         self._setup_push()
+        # the arguments a copy is rebuilt from: the env's own, so that a caller who later
+        # changes a mapping it passed changes neither this env nor its copies
+        if self.residual_fraction is not None:
+            self._kwargs["residual_fraction"] = dict(self.residual_fraction)
+        self._kwargs = copy.deepcopy(self._kwargs)
 
     def _start_on_terrain(self) -> State:
         """The standing start, lifted onto the terrain under the feet; a terrain that is not
