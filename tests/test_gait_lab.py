@@ -263,6 +263,20 @@ def test_info_gait_comes_at_the_episode_end():
     assert term and info["gait"]["sides"] == ["intact", "prosthetic"] and "min_toe_clearance_m" in info["gait"]
 
 
+def test_a_trunk_env_without_gait_samples_truncates_without_a_report():
+    """``gait_samples=False`` keeps no gait record: a time-limit truncation of
+    ``gym.make``'s env ends the episode without ``info["gait"]`` (and without an error)."""
+    import gymnasium as gym
+
+    import amputee_gym  # noqa: F401
+
+    env = gym.make("AmputeeWalkTrunk-v0", action_mode="body_residual", gait_samples=False, max_episode_steps=5)
+    env.reset(seed=0)
+    for _ in range(5):
+        _, _, term, trunc, info = env.step(np.zeros(4, dtype=np.float32))
+    assert trunc and not term and "gait" not in info
+
+
 def test_the_env_passive_gait_has_the_passive_tables_steps():
     """The env's gait lab on the passive gait at 2.25° (1 ms steps, no reset noise)
     against ``amputee-gym passive``'s step table (walkers/gait.py): a clinical step of

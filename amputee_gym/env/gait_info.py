@@ -15,7 +15,8 @@ import gymnasium as gym
 
 
 class GaitReportAtEnd(gym.Wrapper, gym.utils.RecordConstructorArgs):
-    """Add ``info["gait"]`` (the env's :meth:`gait_report`) to a truncated step that has none."""
+    """Add ``info["gait"]`` (the env's :meth:`gait_report`) to a truncated step that has
+    none, where the env keeps the gait lab's record (not with ``gait_samples=False``)."""
 
     #: its step calls the inner step once with the same action (BatchedVecEnv batches it)
     steps_inner_once = True
@@ -26,6 +27,6 @@ class GaitReportAtEnd(gym.Wrapper, gym.utils.RecordConstructorArgs):
 
     def step(self, action: Any):
         obs, reward, terminated, truncated, info = self.env.step(action)
-        if truncated and "gait" not in info:
+        if truncated and "gait" not in info and self.env.unwrapped.gait is not None:
             info["gait"] = self.env.unwrapped.gait_report()
         return obs, reward, terminated, truncated, info
