@@ -19,8 +19,8 @@ from __future__ import annotations
 import copy
 import math
 import reprlib
-from types import MappingProxyType
 from dataclasses import dataclass, replace
+from types import MappingProxyType
 from typing import Any
 
 import gymnasium as gym
@@ -75,6 +75,8 @@ def mid_swing_clearance_m(heights_m: tuple[float, ...]) -> float:
     h = np.asarray(heights_m, dtype=float)
     mtc = minimum_toe_clearance(np.arange(n, dtype=float), h, -0.5, n - 0.5)
     return mtc if math.isfinite(mtc) else float(h[n // 4:n - n // 4].min())
+
+
 _REPR = reprlib.Repr()
 _REPR.maxstring = _REPR.maxother = 40
 
