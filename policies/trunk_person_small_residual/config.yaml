@@ -1,0 +1,59 @@
+checkpoint:
+  freq_steps: 20000
+controller: null
+decision: control
+env:
+  action_mode: body_residual
+  gait_samples: false
+  id: AmputeeWalkTrunk-v0
+  push:
+    impulse_Ns:
+    - 0.0
+    - 50.0
+  residual_fraction: 0.1
+  reward_weights:
+    alive: 1.0
+    energy: 2.0
+    forward: 0.0
+    speed_tracking: 2.0
+    step_symmetry: 2.0
+  target_speed_m_s:
+  - 0.8
+  - 1.1
+  terrain:
+    correlation_m: 0.3
+    kind: rough
+    rms_m:
+    - 0.0
+    - 0.02
+envs_per_worker: 4
+eval:
+  episodes: 10
+  freq_steps: 20000
+eval_env:
+  gait_samples: true
+max_episode_steps: 1000
+n_envs: 4
+name: p0_seed0
+normalize:
+  clip_obs: 10.0
+  gamma: 0.99
+  norm_obs: true
+  norm_reward: true
+pin_workers: false
+ppo:
+  batch_size: 128
+  clip_range: 0.2
+  ent_coef: 0.0
+  gae_lambda: 0.95
+  gamma: 0.99
+  learning_rate: 0.0003
+  n_epochs: 10
+  n_steps: 512
+  policy_kwargs:
+    log_std_init: -1.5
+    net_arch:
+    - 64
+    - 64
+seed: 0
+total_timesteps: 600000
