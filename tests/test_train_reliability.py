@@ -546,3 +546,20 @@ def test_grouped_vec_env_raises_a_worker_s_env_error_and_closes_past_dead_worker
         venv.step(np.zeros((2, 1), dtype=np.float32))
     venv.close()  # no BrokenPipeError
     assert venv.closed and not any(p.is_alive() for p in venv.processes)
+
+
+COMMITTED_CONFIGS = sorted([*(ROOT / "configs" / "train").glob("*.yaml"), *(ROOT / "experiments" / "configs").rglob("*.yaml")])
+
+
+@pytest.mark.parametrize("path", COMMITTED_CONFIGS, ids=[str(p.relative_to(ROOT)) for p in COMMITTED_CONFIGS])
+def test_every_committed_config_builds_its_env(path):
+    """Each committed training config passes the schema (its ``base:`` chain merged) and
+    its training and evaluation envs build and take one step."""
+    from run_config import eval_env_kwargs, load_config
+
+    cfg = load_config(path)
+    for kwargs in (cfg["env"], eval_env_kwargs(cfg)):
+        env = ppo.make_env(kwargs, cfg["max_episode_steps"])
+        env.reset(seed=0)
+        env.step(env.action_space.sample() * 0)
+        env.close()
