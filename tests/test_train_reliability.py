@@ -551,6 +551,7 @@ def test_grouped_vec_env_raises_a_worker_s_env_error_and_closes_past_dead_worker
 COMMITTED_CONFIGS = sorted([*(ROOT / "configs" / "train").glob("*.yaml"), *(ROOT / "experiments" / "configs").rglob("*.yaml")])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("path", COMMITTED_CONFIGS, ids=[str(p.relative_to(ROOT)) for p in COMMITTED_CONFIGS])
 def test_every_committed_config_builds_its_env(path):
     """Each committed training config passes the schema (its ``base:`` chain merged) and
