@@ -31,6 +31,7 @@ from ..walkers.momentum import angular_momentum
 from .actions import ACTION_MODES, MAX_DAMPING_NS_M, Damping, HipTorque, build_action_mode, hydraulic_elements
 from .job_stepping import JobStepping
 from .observations import ObservationLayout
+from .ranges import is_number as _is_number
 from .rewards import RENAMED_KEYWORDS, Reward, StepOutcome, resolve_weights
 from .termination import check_fall_limits, env_fall_check
 
@@ -681,10 +682,6 @@ class AmputeeWalkEnv(JobStepping, gym.Env):
 # -------------------------------------------------------------------------------------
 # argument checks: each names the argument and what would be valid
 # -------------------------------------------------------------------------------------
-def _is_number(v: Any) -> bool:
-    return not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(v)
-
-
 def _check_damping_bounds(bounds: Any) -> tuple[float, float]:
     """``damping_bounds`` [N·s/m]: two finite numbers with 0 <= low < high <= :data:`MAX_DAMPING_NS_M`."""
     if not (isinstance(bounds, (tuple, list)) and len(bounds) == 2 and all(_is_number(b) for b in bounds)
