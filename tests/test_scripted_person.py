@@ -330,6 +330,11 @@ def test_residual_fraction_sets_each_muscles_reach():
     fractions["hip_sound"], fractions["bogus"] = 0.9, 1.0
     assert res.residual_fraction["hip_sound"] == 0.1
     assert copy.deepcopy(res).residual_fraction["hip_sound"] == 0.1
+    push = {"impulse_Ns": 20.0, "direction": "forward"}
+    pushed = AmputeeWalkTrunkEnv(action_mode="body_residual", push=push, gait_samples=False)
+    push["impulse_Ns"] = 1e6
+    pushed.reset(seed=0)
+    assert copy.deepcopy(pushed).push_plan()["impulse_Ns"] == pytest.approx(20.0)
 
 
 def _replay(env, ctl, seed, n):
