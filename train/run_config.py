@@ -6,13 +6,13 @@ field and what would be valid, before anything is written.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import yaml
 
+from amputee_gym.env.ranges import is_number
 from amputee_gym.model.loader import yaml_problem
 
 CONFIG_KEYS = {"name", "env", "max_episode_steps", "n_envs", "seed", "total_timesteps", "normalize", "ppo", "eval",
@@ -50,10 +50,6 @@ def _is_int(v: Any) -> bool:
     return isinstance(v, int) and not isinstance(v, bool)
 
 
-def _is_number(v: Any) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-
-
 def integer(lo: int, hi: int | None = None) -> Check:
     """A check for an integer field in ``[lo, hi]``."""
     def check(field: str, v: Any) -> None:
@@ -76,7 +72,7 @@ def number(lo: float | None = None, hi: float | None = None, lo_open: bool = Fal
         span = f"a number in {'(' if lo_open else '['}{lo:g}, {hi:g}]"
 
     def check(field: str, v: Any) -> None:
-        ok = _is_number(v) and (lo is None or (v > lo if lo_open else v >= lo)) and (hi is None or v <= hi)
+        ok = is_number(v) and (lo is None or (v > lo if lo_open else v >= lo)) and (hi is None or v <= hi)
         if not ok:
             raise ConfigError(f"{field} = {v!r} must be {span}{_text_number(v)}")
 
