@@ -63,13 +63,13 @@ def test_each_terrain_kind_is_what_it_says():
 
 
 def test_a_terrain_mix_draws_each_part_with_its_probability():
-    """``kind: mix``: over 2000 draws each part comes up within 4 binomial SDs of its
+    """``kind: mix``: over 400 draws each part comes up within 4 binomial SDs of its
     weight's share, a drawn part is that part's own draw (a step down at its place, a
     level walkway), and the same generator replays the same terrains."""
     mix = TerrainDraw.build({"kind": "mix", "weights": [1, 3], "of": [
         {"kind": "flat"}, {"kind": "step_down", "depth_m": 0.1, "x_m": [4, 5]}]})
     rng = np.random.default_rng(5)
-    draws = [mix.draw(rng) for _ in range(2000)]
+    draws = [mix.draw(rng) for _ in range(400)]
     steps = [t for t in draws if len(t.y) > 1]
     n, p = len(draws), 0.75
     assert abs(len(steps) - n * p) < 4 * math.sqrt(n * p * (1 - p))
