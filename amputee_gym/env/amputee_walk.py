@@ -31,6 +31,7 @@ from ..walkers.momentum import angular_momentum
 from .actions import ACTION_MODES, MAX_DAMPING_NS_M, Damping, HipTorque, build_action_mode, hydraulic_elements
 from .job_stepping import JobStepping
 from .observations import ObservationLayout
+from .pickling import PicklesByArguments
 from .ranges import is_number as _is_number
 from .rewards import RENAMED_KEYWORDS, Reward, StepOutcome, resolve_weights
 from .termination import check_fall_limits, env_fall_check
@@ -80,7 +81,7 @@ class Episode:
         return self.positive_work + self.hydraulic_work
 
 
-class AmputeeWalkEnv(JobStepping, gym.Env):
+class AmputeeWalkEnv(PicklesByArguments, JobStepping, gym.Env):
     r"""A passive-dynamic amputee walker on a slope, with hip torque and/or the
     prosthesis's hydraulic damping as actions.
 
@@ -641,26 +642,10 @@ class AmputeeWalkEnv(JobStepping, gym.Env):
         self.last_action = last
         return self._obs()
 
-    def __getstate__(self) -> dict[str, Any]:
-        st = {"kwargs": self._kwargs, "np_random": self.np_random}
-        if self.sim.state is not None:
-            st["env_state"] = self.get_state()
-        return st
-
-    def __setstate__(self, st: dict[str, Any]) -> None:
-        self.__init__(**st["kwargs"])
-        if st.get("np_random") is not None:
-            self.np_random = st["np_random"]
-        if "env_state" in st:
-            self.set_state(st["env_state"])
-
     # ---------------------------------------------------------------------------------
     def render(self):
-        if self.render_mode is None:
-            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
+        if not self._ready_to_render():
             return None
-        if self.sim.state is None:
-            raise RuntimeError("call reset() before render()")
         from .render import draw_walker
 
         img = draw_walker(self.model, self.cs, self.sim.state, self.slope)

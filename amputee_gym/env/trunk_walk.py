@@ -36,6 +36,7 @@ from ..solver.simulator import Simulator
 from ..solver.state import State
 from .actions import Damping, hydraulic_elements
 from .job_stepping import JobStepping
+from .pickling import PicklesByArguments
 from .amputee_walk import (
     MAX_CONTROL_DT_S,
     SIM_DT_RANGE_S,
@@ -168,7 +169,7 @@ class TrunkEpisode:
         return self.positive_work + self.hydraulic_work
 
 
-class AmputeeWalkTrunkEnv(JobStepping, gym.Env):
+class AmputeeWalkTrunkEnv(PicklesByArguments, JobStepping, gym.Env):
     r"""The amputee walker with a trunk and feet, driven by its muscles.
 
     ## Action space
@@ -898,24 +899,9 @@ class AmputeeWalkTrunkEnv(JobStepping, gym.Env):
                 return self.sensing.set_state(extras["sensing"])
         return self._get_obs()
 
-    def __getstate__(self) -> dict[str, Any]:
-        st = {"kwargs": self._kwargs, "np_random": self.np_random}
-        if self.sim.state is not None:
-            st["env_state"] = self.get_state()
-        return st
-
-    def __setstate__(self, st: dict[str, Any]) -> None:
-        self.__init__(**st["kwargs"])
-        self.np_random = st["np_random"]
-        if "env_state" in st:
-            self.set_state(st["env_state"])
-
     def render(self):
-        if self.render_mode is None:
-            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
+        if not self._ready_to_render():
             return None
-        if self.sim.state is None:
-            raise RuntimeError("call reset() before render()")
         from .render import draw_walker
 
         aux = self.sim.aux()
