@@ -69,6 +69,7 @@ def test_a_terrain_mix_draws_each_part_with_its_probability():
     mix = TerrainDraw.build({"kind": "mix", "weights": [1, 3], "of": [
         {"kind": "flat"}, {"kind": "step_down", "depth_m": 0.1, "x_m": [4, 5]}]})
     rng = np.random.default_rng(5)
+    assert mix.probabilities == pytest.approx((0.25, 0.75), abs=1e-15)
     draws = [mix.draw(rng) for _ in range(400)]
     steps = [t for t in draws if len(t.y) > 1]
     n, p = len(draws), 0.75

@@ -368,7 +368,10 @@ CATALOG = [
      "(YAML reads 3e-4 as text; write it with a decimal point, e.g. 0.0003)"),
     ("ppo learning_rate negative", {"ppo.learning_rate": -0.1}, "ppo.learning_rate = -0.1 must be a number > 0"),
     ("ppo gamma above one", {"ppo.gamma": 1.5}, "ppo.gamma = 1.5 must be a number in (0, 1]"),
-    ("ppo gamma too large for a float", {"ppo.gamma": 10 ** 400}, "must be a number in (0, 1]"),
+    ("ppo gamma too large for a float", {"ppo.gamma": 10 ** 400}, "ppo.gamma = 100000000000000000...0000000000000000000 "
+     "must be a number in (0, 1]"),
+    ("env control_dt too large for a float", {"env.control_dt": 10 ** 400}, "env: control_dt=1000000"),
+    ("a number of 5000 digits", "name: tiny\nseed: " + "7" * 5000 + "\n", "holds a number YAML cannot read"),
     ("ppo batch_size one", {"ppo.batch_size": 1}, "ppo.batch_size = 1 must be an integer >= 2"),
     ("ppo one-step rollouts", {"n_envs": 1, "ppo.n_steps": 1}, "n_steps * n_envs must be >= 2"),
     ("ppo not a mapping", {"ppo": [1, 2]}, "ppo = [1, 2] must be a mapping of PPO arguments"),

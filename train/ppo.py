@@ -204,7 +204,7 @@ def check_envs(cfg: dict, path: str | Path) -> None:
             env = make_env(kw, int(cfg["max_episode_steps"]), cfg["decision"], cfg["controller"])
             env.reset(seed=int(cfg["seed"]))
             env.close()
-        except (TypeError, ValueError, KeyError, OSError) as e:
+        except (TypeError, ValueError, KeyError, OSError, OverflowError) as e:
             msg = " ".join(str(e.args[0] if isinstance(e, KeyError) and e.args else e).split())
             raise SystemExit(f"{path}: {field}: {msg}") from None
 

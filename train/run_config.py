@@ -14,6 +14,7 @@ import yaml
 
 from amputee_gym.env.ranges import is_number
 from amputee_gym.model.loader import yaml_problem
+from amputee_gym.model.model import short_repr
 
 CONFIG_KEYS = {"name", "env", "max_episode_steps", "n_envs", "seed", "total_timesteps", "normalize", "ppo", "eval",
                "checkpoint", "eval_env", "envs_per_worker", "pin_workers", "batch_threads", "decision", "controller"}
@@ -56,7 +57,7 @@ def integer(lo: int, hi: int | None = None) -> Check:
         if _is_int(v) and v >= lo and (hi is None or v <= hi):
             return
         span = f">= {lo}" if hi is None else f"in [{lo}, {hi}]"
-        raise ConfigError(f"{field} = {v!r} must be an integer {span}{_text_number(v, integer=True)}")
+        raise ConfigError(f"{field} = {short_repr(v)} must be an integer {span}{_text_number(v, integer=True)}")
 
     return check
 
@@ -74,7 +75,7 @@ def number(lo: float | None = None, hi: float | None = None, lo_open: bool = Fal
     def check(field: str, v: Any) -> None:
         ok = is_number(v) and (lo is None or (v > lo if lo_open else v >= lo)) and (hi is None or v <= hi)
         if not ok:
-            raise ConfigError(f"{field} = {v!r} must be {span}{_text_number(v)}")
+            raise ConfigError(f"{field} = {short_repr(v)} must be {span}{_text_number(v)}")
 
     return check
 
@@ -200,6 +201,8 @@ def read_config(path: str | Path, _chain: tuple[Path, ...] = ()) -> dict:
         cfg = yaml.safe_load(text)
     except yaml.YAMLError as e:
         raise SystemExit(f"{where}: not valid YAML: {yaml_problem(e)}") from None
+    except ValueError as e:  # an integer of more digits than Python converts
+        raise SystemExit(f"{where}: holds a number YAML cannot read ({' '.join(str(e).split())})") from None
     if not isinstance(cfg, dict):
         raise SystemExit(f"{where}: a training config is a mapping of fields (name: ..., env: ..., ppo: ...); "
                          f"this file holds {type(cfg).__name__ if cfg is not None else 'nothing'}")

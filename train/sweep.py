@@ -125,8 +125,8 @@ def parse_value(text: str) -> Any:
     (``3e-4``, ``1e5``), which PyYAML reads as text, are numbers (``1e5`` an integer)."""
     try:
         v = yaml.safe_load(text)
-    except yaml.YAMLError as e:
-        raise ValueError(f"{text!r} is not a YAML value ({' '.join(str(e).split())})") from None
+    except (yaml.YAMLError, ValueError) as e:  # ValueError: an integer of more digits than Python converts
+        raise ValueError(f"{text[:40]!r} is not a YAML value ({' '.join(str(e).split())})") from None
     if isinstance(v, str):
         try:
             x = float(v)

@@ -52,12 +52,13 @@ Use::
 from __future__ import annotations
 
 import json
-import math
 from dataclasses import dataclass, field
 from importlib import resources
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+from ..finite import is_number
 
 if TYPE_CHECKING:
     from ..env.trunk_walk import AmputeeWalkTrunkEnv
@@ -135,7 +136,7 @@ def check_gains(gains: Any) -> dict[str, float]:
     out = {}
     for k in GAIN_NAMES:
         v, (_s, lo, hi) = gains[k], GAIN_SPACE[k]
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and lo <= v <= hi):
+        if not (is_number(v) and lo <= v <= hi):
             raise ValueError(f"gains[{k!r}] = {v!r} must be a number in [{lo:g}, {hi:g}]")
         out[k] = float(v)
     return out
@@ -162,8 +163,7 @@ class SpeedSchedule:
     def __post_init__(self) -> None:
         c, r = self.command_m_s, self.reference_m_s
         ok = (isinstance(c, (list, tuple)) and isinstance(r, (list, tuple)) and len(c) == len(r) >= 2
-              and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and 0 < v <= 5
-                      for v in (*c, *r)))
+              and all(is_number(v) and 0 < v <= 5 for v in (*c, *r)))
         if not ok or any(b <= a for a, b in zip(c, c[1:])) or any(b <= a for a, b in zip(r, r[1:])):
             raise ValueError("speed schedule: command_m_s and reference_m_s must be lists of the same length (at "
                              "least 2) of speeds in (0, 5] m/s, each strictly increasing")

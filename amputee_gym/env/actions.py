@@ -11,10 +11,11 @@ A new action mode is one class with :meth:`ActionMode.build` and its line in
 
 from __future__ import annotations
 
-import math
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+from ..finite import is_number
 
 if TYPE_CHECKING:
     from ..equations.compiled import CompiledSystem
@@ -86,8 +87,7 @@ class HipTorque(ActionMode):
                              "action mode with 'hip' needs one")
         mt = options.get("max_hip_torque")
         mt = hip.limit if mt is None else mt
-        if isinstance(mt, bool) or not isinstance(mt, (int, float)) or not (
-                math.isfinite(mt) and 0 < mt <= MAX_HIP_TORQUE_NM):
+        if not (is_number(mt) and 0 < mt <= MAX_HIP_TORQUE_NM):
             import reprlib
 
             raise ValueError(f"max_hip_torque={reprlib.repr(mt)} (N m) must be a positive finite number of at most "

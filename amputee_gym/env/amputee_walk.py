@@ -236,7 +236,7 @@ class AmputeeWalkEnv(PicklesByArguments, JobStepping, gym.Env):
                                         or render_mode not in self.metadata["render_modes"]):
             raise ValueError(f"render_mode={_short(render_mode)}; valid: {self.metadata['render_modes']} or None")
         for name, v in (("control_dt", control_dt), ("sim_dt", sim_dt)):
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v > 0):
+            if not (_is_number(v) and v > 0):
                 raise ValueError(f"{name}={_short(v)} s must be a positive finite number")
         lo, hi = SIM_DT_RANGE_S
         if not lo <= sim_dt <= hi:

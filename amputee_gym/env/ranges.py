@@ -1,22 +1,14 @@
 """The checks shared by the env's drawn settings (terrain, randomisation): a finite
-number, and a number or (low, high) pair read as a range."""
+number (:func:`amputee_gym.finite.is_number`), and a number or (low, high) pair read as
+a range."""
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
-import numpy as np
+from ..finite import is_number
 
-
-def is_number(v: Any) -> bool:
-    """A finite int or float (numpy's included), not a bool; an int too large for a float is not."""
-    if not isinstance(v, (int, float, np.integer, np.floating)) or isinstance(v, (bool, np.bool_)):
-        return False
-    try:
-        return math.isfinite(v)
-    except OverflowError:
-        return False
+__all__ = ["as_range", "is_number"]
 
 
 def as_range(v: Any) -> tuple[float, float] | None:

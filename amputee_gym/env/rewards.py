@@ -28,6 +28,8 @@ import math
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Callable
 
+from ..finite import is_number
+
 if TYPE_CHECKING:
     from .amputee_walk import AmputeeWalkEnv
 
@@ -185,8 +187,7 @@ def resolve_weights(weights: dict[str, Any] | None) -> dict[str, float]:
     for name, w in weights.items():
         if not isinstance(name, str) or name not in REWARD_TERMS:
             raise ValueError(f"reward_weights: unknown term {_short(name)}; terms: {list(REWARD_TERMS)}")
-        if isinstance(w, bool) or not isinstance(w, (int, float)) or not (
-                math.isfinite(w) and 0 <= w <= MAX_REWARD_WEIGHT):
+        if not (is_number(w) and 0 <= w <= MAX_REWARD_WEIGHT):
             raise ValueError(f"reward_weights[{name!r}] = {_short(w)} must be a finite number in "
                              f"[0, {MAX_REWARD_WEIGHT:g}] (the term's sign is built in; its unit is "
                              f"{REWARD_TERMS[name].unit})")

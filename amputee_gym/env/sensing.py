@@ -32,6 +32,8 @@ from typing import Any
 
 import numpy as np
 
+from ..finite import is_number
+
 KNEE_SENSOR_NAMES = ("knee.angle", "knee.rate", "pylon.axial_load", "shank.angle", "shank.rate",
                      "shank.acc_axial", "shank.acc_normal")
 OBSERVATIONS = ("full", "knee_sensors")
@@ -43,10 +45,6 @@ NOISE_STREAM = 0x5E45
 ACCELERATION_EPS_S = 1e-7
 _REPR = reprlib.Repr()
 _REPR.maxstring = _REPR.maxother = 60
-
-
-def _number(v: Any) -> bool:
-    return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool) and math.isfinite(v)
 
 
 class KneeSensors:
@@ -110,10 +108,10 @@ class Sensing:
                 raise ValueError(f"{where}: noise_std names {bad}, which are not observation entries; entries: "
                                  f"{list(names)}")
             for n, v in std.items():
-                if not (_number(v) and v >= 0):
+                if not (is_number(v) and v >= 0):
                     raise ValueError(f"{where}: noise_std[{n!r}] must be a number >= 0 (the entry's unit)")
                 sigma[names.index(n)] = float(v)
-        elif _number(std) and std >= 0:
+        elif is_number(std) and std >= 0:
             sigma[:] = float(std)
         else:
             raise ValueError(f"{where}: noise_std must be a number >= 0, or a mapping of observation entries to "

@@ -17,6 +17,7 @@ import math
 from typing import Any
 
 
+from ..finite import is_number
 from ..walkers.falls import FALL_HEIGHT, MAX_KNEE_FLEXION_RAD, FallCheck, FallLimits
 
 
@@ -27,7 +28,7 @@ def check_fall_limits(fall_height: Any, max_knee_flexion: Any) -> tuple[float, f
     [rad] in (0, π]."""
     for name, v, hi, closed, unit in (("fall_height", fall_height, 1.0, False, "leg lengths"),
                                       ("max_knee_flexion", max_knee_flexion, math.pi, True, "rad")):
-        ok = not isinstance(v, bool) and isinstance(v, (int, float)) and math.isfinite(v) and 0 < v and (
+        ok = is_number(v) and 0 < v and (
             v <= hi if closed else v < hi)
         if not ok:
             interval = f"(0, {hi:g}]" if closed else f"(0, {hi:g})"

@@ -31,6 +31,8 @@ from typing import Any, ClassVar, TypeVar
 import numpy as np
 import sympy as sp
 
+from ..finite import is_number
+
 
 COORDS = ("x", "y", "theta")
 #: the largest magnitude of a model's parameters in SI units (masses, lengths,
@@ -261,7 +263,7 @@ class Element:
         the field and what would be valid. Subclasses add their own checks."""
         for k, unit in self.PARAMS.items():
             v = getattr(self, k)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            if not is_number(v):
                 raise ElementError(f"{where}: {k} = {_bounded_repr(v)} must be a finite number ({unit})")
             if abs(v) > MAX_PARAMETER:
                 raise ElementError(f"{where}: {k} = {v!r} is out of range; model parameters lie within "

@@ -13,6 +13,7 @@ from typing import Any
 
 import yaml
 
+from ..finite import is_number
 from .elements import (
     ELEMENT_TYPES,
     Actuator,
@@ -203,6 +204,8 @@ def read_model_file(path: Path) -> Any:
         return loader.construct_document(node)
     except yaml.YAMLError as exc:
         raise ModelError(f"{path}: not valid YAML: {yaml_problem(exc)}") from None
+    except ValueError as exc:  # an integer of more digits than Python converts
+        raise ModelError(f"{path}: holds a number YAML cannot read ({' '.join(str(exc).split())})") from None
     finally:
         loader.dispose()
 
@@ -239,7 +242,7 @@ def _num(src: str, where: str, key: Any, v: Any) -> float:
     """A finite number within ±:data:`~.model.MAX_PARAMETER` (within ±360 for a key
     ending in ``_deg``), as a float."""
     key = key if isinstance(key, str) and len(key) <= 100 else short_repr(key)  # a key from the file: bounded
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+    if not is_number(v):
         raise ModelError(f"{src}: {where}: {key} = {short_repr(v)} must be a finite number")
     if key.endswith("_deg") and abs(v) > 360.0:
         raise ModelError(f"{src}: {where}: {key} = {v} is out of range; angles in degrees lie in [-360, 360]")
@@ -593,7 +596,7 @@ def model_from_source_layout(data: dict, source: str = "<memory>") -> Model:
         raise ModelError(f"{src}: the file must hold a mapping of fields, got {type(data).__name__}")
 
     def whole(where: str, key: str, v: Any) -> int:
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v != int(v):
+        if not is_number(v) or v != int(v):
             raise ModelError(f"{src}: {where}: {key} = {short_repr(v)} must be a whole number")
         return int(v)
 

@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ..finite import is_number
 from .elements import (
     COORDS,
     MAX_PARAMETER,
@@ -286,7 +287,7 @@ class Model:
                 for node, coord, coef in u.terms:
                     check_node(where, node)
                     check_coord(where, coord)
-                    if not isinstance(coef, (int, float)) or not math.isfinite(coef):
+                    if not is_number(coef):
                         raise ModelError(f"{src}: {where}: coefficient {_short(coef)} must be a finite number")
         for u in self.unilateral:
             where = f"unilateral {u.name!r}"

@@ -17,6 +17,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..finite import is_number
+
 #: the most grid points a terrain may have (2 km at 1 cm)
 MAX_TERRAIN_POINTS = 200_000
 
@@ -26,7 +28,7 @@ class TerrainError(ValueError):
 
 
 def _finite(name: str, v: float, lo: float = -math.inf, hi: float = math.inf, unit: str = "") -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not lo <= v <= hi:
+    if not is_number(v) or not lo <= v <= hi:
         rng = f" in [{lo:g}, {hi:g}]" if (math.isfinite(lo) or math.isfinite(hi)) else ""
         raise TerrainError(f"terrain {name} = {v!r} must be a finite number{rng}{(' ' + unit) if unit else ''}")
     return float(v)

@@ -9,10 +9,10 @@ equation cache key.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
+from ..finite import is_number
 from .elements import MAX_PARAMETER, Element
 from .model import ModelError, names_repr, short_repr
 
@@ -75,7 +75,7 @@ def default_hip_node(elements: list[Element]) -> str:
 
 
 def _positive(v: Any) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v > 0
+    return is_number(v) and v > 0
 
 
 def _carries_inertia(el: Element) -> bool:

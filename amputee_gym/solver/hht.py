@@ -23,7 +23,6 @@ and the Newton block becomes ``M_{n+1} − α/(1+α) M_n + γ h Ct + β h² (Kt 
 
 from __future__ import annotations
 
-import math
 import numbers
 import reprlib
 from dataclasses import dataclass, field
@@ -31,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from ..finite import is_number
 from ..equations.compiled import CompiledSystem
 from .state import State
 
@@ -78,7 +78,7 @@ def setting_problem(name: str, value: Any) -> str | None:
     """What is wrong with the value of the HHT setting ``name`` (None: nothing), as the
     end of a sentence: "must be a whole number in [1, 100]", say."""
     def number(v: Any) -> bool:
-        return isinstance(v, numbers.Real) and not isinstance(v, bool) and math.isfinite(v)
+        return is_number(v)
 
     def whole(v: Any) -> bool:
         return isinstance(v, numbers.Integral) and not isinstance(v, bool)

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..finite import is_number
 from ..model.model import Model, ModelError
 
 #: the most knee flexion [rad] before the env counts a fall
@@ -59,7 +60,7 @@ class FallLimits:
     def __post_init__(self) -> None:
         for key in ("hip_height_legs", "highest_node_height_legs"):
             v = getattr(self, key)
-            if v is not None and not (_number(v) and math.isfinite(v) and v >= 0):
+            if v is not None and not (is_number(v) and v >= 0):
                 raise ValueError(f"FallLimits.{key} = {v!r} must be a finite number >= 0 (leg lengths), or None")
         k = self.max_knee_flexion_rad
         if k is not None and not (_number(k) and k > 0):
