@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Callable
 
@@ -71,6 +71,19 @@ class Battery:
     def seeds(self, k: int) -> list[int]:
         """The seeds of the ``k``-th condition."""
         return list(range(self.seed + 1000 * k, self.seed + 1000 * k + self.episodes))
+
+    def with_seed(self, seed: Any) -> Battery:
+        """The same conditions on other seeds: condition k's episodes on ``seed`` + 1000 k,
+        …, named ``NAME-seedS`` (so its results and cached rows sit beside the battery's own,
+        not over them). For judging a controller that was chosen on the battery's own
+        seeds, on draws it was not chosen on. The battery's own seed gives the battery."""
+        top = 2 ** 31 - 1000 * len(self.conditions)
+        if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < top:
+            raise ValueError(f"battery seed {seed!r}: give a whole number in [0, {top}) (condition k's seeds "
+                             f"are seed + 1000 k, ..., for {len(self.conditions)} conditions)")
+        if seed == self.seed:
+            return self
+        return replace(self, name=f"{self.name}-seed{seed}", seed=seed)
 
     def condition_kwargs(self, name: str, action_mode: str, controller: dict[str, Any] | None = None
                          ) -> dict[str, Any]:

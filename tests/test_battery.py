@@ -162,6 +162,22 @@ def test_a_battery_runs_every_condition_on_its_own_seeds(tmp_path, monkeypatch):
     assert "level" in text and "step" in text
 
 
+def test_a_battery_on_other_seeds_keeps_its_conditions_under_its_own_name(tmp_path, monkeypatch):
+    """``with_seed``: the same conditions, condition k's episodes from the new seed +
+    1000 k, under a name of its own (so the cached rows of the battery's own seeds stay);
+    the battery's own seed is the battery; a seed whose last condition would pass 2^31 is
+    refused."""
+    b = bat.load_battery(_battery(tmp_path, monkeypatch, TINY))
+    other = b.with_seed(7000)
+    assert other.seeds(0) == [7000, 7001] and other.seeds(1) == [8000, 8001]
+    assert other.name == "tiny-seed7000" and other.conditions == b.conditions and other.env == b.env
+    assert b.with_seed(100) is b and b.name == "tiny" and b.seeds(0) == [100, 101]
+    for bad in (2 ** 31 - 2000, -1, 1.5, True, "7000"):
+        with pytest.raises(ValueError, match="give a whole number in \\[0, 2147481648\\)"):
+            b.with_seed(bad)
+    b.with_seed(2 ** 31 - 2001)
+
+
 def test_the_battery_pools_its_conditions_falls():
     """40 falls in 100 episodes: Wilson's interval by hand, (p + z²/2n ± z √(p(1-p)/n + z²/4n²)) / (1 + z²/n)."""
     p = bat.pooled({"a": {"episodes": 50, "falls": 10}, "b": {"episodes": 50, "falls": 30}})
@@ -240,6 +256,8 @@ def test_the_committed_batteries_load():
     (["scripted", "--battery", "trunk_damping", "--episodes", "51"], "give 1 to 50"),
     (["scripted", "--battery", "trunk_damping", "--seconds", "5"], "--seconds: not with --battery"),
     (["scripted", "--battery", "trunk_damping", "--action-noise", "0.1"], "--action-noise: not with --battery"),
+    (["scripted", "--battery", "trunk_damping", "--battery-seed", "-1"], "--battery-seed: battery seed -1: give"),
+    (["scripted", "--battery-seed", "70000"], "give --battery NAME"),
 ])
 def test_the_battery_command_refuses_mistakes_in_one_line(args, words):
     sys.path.insert(0, str(ROOT / "train"))

@@ -37,7 +37,10 @@ run folder of ``AmputeeWalkTrunk-v0`` (its policy with what it observes: the bat
 the terrain, pushes and randomisation), and a sweep folder (every finished trial, then
 per grid point rliable's IQM and 95 % interval over its seeds of the fall rate, over the
 whole battery and per condition; ``SWEEP/battery-NAME.json``). Each condition has its own seeds (the battery's),
-``--episodes`` fewer of them for a quick look.
+``--episodes`` fewer of them for a quick look. ``--battery-seed S`` runs the same
+conditions on other seeds (condition k's from S + 1000 k), under the name ``NAME-seedS``:
+for a controller that was chosen on the battery's own seeds, judged on draws it was not
+chosen on.
 
 ``--model`` picks a run's model: ``best`` (the best checkpoint of its training-time
 evaluations), ``last`` (model.zip), or ``selected`` (the checkpoint that
@@ -365,8 +368,11 @@ def battery_command(args) -> int:
 
     try:
         battery = load_battery(args.battery)
+        if args.battery_seed is not None:
+            battery = battery.with_seed(args.battery_seed)
     except ValueError as e:
-        raise SystemExit(str(e)) from None
+        raise SystemExit(f"--battery-seed: {e}" if args.battery_seed is not None and "battery seed" in str(e)
+                         else str(e)) from None
     for flag, value in (("--rerun", args.rerun), ("--config", args.config), ("--plots", args.plots),
                         ("--slope", args.slope), ("--push", args.push)):
         if value is not None:
@@ -496,6 +502,9 @@ def main(argv: list[str] | None = None) -> int:
                     help="values per direction of best_fixed_damping's grid on a battery; default 4")
     ap.add_argument("--condition", action="append", default=None, metavar="NAME",
                     help="only this battery condition (repeatable)")
+    ap.add_argument("--battery-seed", type=int, default=None, metavar="S",
+                    help="the battery's conditions on other seeds (condition k's from S + 1000 k), for a "
+                         "controller chosen on the battery's own; results named NAME-seedS")
     ap.add_argument("--reps", type=int, default=50_000,
                     help="a sweep's bootstrap resamples for each interval (rliable's default 50000)")
     args = ap.parse_args(argv)
@@ -503,8 +512,8 @@ def main(argv: list[str] | None = None) -> int:
         return battery_command(args)
     if args.episodes is None:
         args.episodes = 20
-    if args.damping is not None or args.condition is not None:
-        raise SystemExit("--damping and --condition are for a battery: give --battery NAME")
+    if args.damping is not None or args.condition is not None or args.battery_seed is not None:
+        raise SystemExit("--damping, --condition and --battery-seed are for a battery: give --battery NAME")
     if args.reps < 100:
         raise SystemExit(f"--reps {args.reps}: give at least 100 bootstrap resamples")
     if args.episodes < 1:
