@@ -155,7 +155,10 @@ def load_battery(name: str) -> Battery:
 
 
 def summarize(result: dict[str, Any]) -> dict[str, Any]:
-    """One condition's row from :func:`amputee_gym.evaluation.evaluate`'s result."""
+    """One condition's row from :func:`amputee_gym.evaluation.evaluate`'s result: its
+    falls and their Wilson interval, the gait lab's means, and ``episodes_by_seed``, each
+    episode's seed, fall, distance [m], positive work per metre [J/m] and step-time SI [%]
+    (so two controllers on the same seeds can be compared episode by episode)."""
     eps = result["episodes"]
     n, falls = len(eps), int(sum(e["fell"] for e in eps))
     lo, hi = wilson_interval(falls, n)
@@ -182,7 +185,16 @@ def summarize(result: dict[str, Any]) -> dict[str, Any]:
         "positive_work_J_per_m": mean(lambda e: e["positive_work_J"] / e["distance_m"] if e["distance_m"] > 0.5
                                       else float("nan")),
         "distance_m": mean(lambda e: e["distance_m"]),
+        "episodes_by_seed": [{"seed": int(e["seed"]), "fell": bool(e["fell"]), "distance_m": float(e["distance_m"]),
+                              "positive_work_J_per_m": (float(e["positive_work_J"] / e["distance_m"])
+                                                        if e["distance_m"] > 0.5 else None),
+                              "step_time_si_pct": _finite_or_none(gait("step_time_s", "si_pct")(e))}
+                             for e in eps],
     }
+
+
+def _finite_or_none(v: float) -> float | None:
+    return v if math.isfinite(v) else None
 
 
 def run_battery(battery: Battery, policy, action_mode: str, conditions: list[str] | None = None,

@@ -158,6 +158,11 @@ def test_a_battery_runs_every_condition_on_its_own_seeds(tmp_path, monkeypatch):
     for r in rows.values():
         assert r["episodes"] == 2 and r["falls"] == 0 and r["fall_rate_wilson95"] == list(bat.wilson_interval(0, 2))
         assert r["distance_m"] > 0.2 and math.isfinite(r["positive_work_J_per_m"])
+        per = r["episodes_by_seed"]
+        assert [e["seed"] for e in per] == (b.seeds(0) if r is rows["level"] else b.seeds(1))
+        assert sum(e["fell"] for e in per) == r["falls"]
+        assert np.mean([e["distance_m"] for e in per]) == pytest.approx(r["distance_m"], rel=1e-12)
+        assert np.mean([e["positive_work_J_per_m"] for e in per]) == pytest.approx(r["positive_work_J_per_m"], rel=1e-12)
     text = bat.format_battery("t", rows)
     assert "level" in text and "step" in text
 
