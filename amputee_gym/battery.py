@@ -83,6 +83,11 @@ class Battery:
                              f"are seed + 1000 k, ..., for {len(self.conditions)} conditions)")
         if seed == self.seed:
             return self
+        n, shift = len(self.conditions), seed - self.seed
+        if any(abs(shift + 1000 * m) < self.episodes for m in range(-(n - 1), n)):
+            raise ValueError(f"battery seed {seed}: its episodes would repeat some of the battery's own (condition "
+                             f"k's {self.episodes} seeds from {self.seed} + 1000 k); give one whose seeds miss "
+                             f"those, e.g. {self.seed + 1000 * n} or more, or {self.seed} for the battery itself")
         return replace(self, name=f"{self.name}-seed{seed}", seed=seed)
 
     def condition_kwargs(self, name: str, action_mode: str, controller: dict[str, Any] | None = None
@@ -119,8 +124,13 @@ def load_battery(name: str) -> Battery:
     import yaml
 
     path = battery_path(name)
-    data = yaml.safe_load(path.read_text())
     where = str(path.relative_to(BATTERY_DIR.parents[1]))
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as e:
+        raise ValueError(f"{where}: not valid YAML: {' '.join(str(e).split())}") from None
+    except (ValueError, UnicodeDecodeError) as e:  # a number of more digits than Python reads; not text
+        raise ValueError(f"{where}: cannot be read as YAML ({' '.join(str(e).split())})") from None
     if not isinstance(data, dict):
         raise ValueError(f"{where}: a battery is a mapping (name, about, episodes, seconds, seed, env, conditions)")
     unknown = sorted(set(data) - {"name", "about", "episodes", "seconds", "seed", "env", "conditions"})

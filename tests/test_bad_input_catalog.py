@@ -326,6 +326,8 @@ MODEL_CASES = [
                  id="walker-torque-unknown"),
     pytest.param(_walker(body_mass_kg="x"), ["walker.body_mass_kg = 'x' must be a positive finite number"],
                  id="walker-body-mass-string"),
+    pytest.param(_walker(leg_length_m=10 ** 400), ["walker.leg_length_m = 100000000000000000",
+                                                   "must be a positive finite number"], id="walker-leg-length-huge"),
     pytest.param(_walker(colour=1), ["walker: unknown field(s) ['colour']"], id="walker-field"),
     pytest.param(lambda d: (d.pop("walker"), d["feet"][0].update(leg="sound")),
                  ["give a leg label (leg:), but the file has no 'walker:'"], id="walker-missing-with-labels"),

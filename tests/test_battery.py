@@ -181,6 +181,12 @@ def test_a_battery_on_other_seeds_keeps_its_conditions_under_its_own_name(tmp_pa
         with pytest.raises(ValueError, match="give a whole number in \\[0, 2147481648\\)"):
             b.with_seed(bad)
     b.with_seed(2 ** 31 - 2001)
+    for repeats in (99, 101, 1099, 1100, 1101):  # shares a seed of the first or the second condition
+        with pytest.raises(ValueError, match="would repeat some of the battery's own"):
+            b.with_seed(repeats)
+    for apart in (98, 102, 1098, 1102, 2100):  # its seeds miss 100, 101, 1100 and 1101
+        other = b.with_seed(apart)
+        assert not set(other.seeds(0) + other.seeds(1)) & set(b.seeds(0) + b.seeds(1))
 
 
 def test_the_battery_pools_its_conditions_falls():
@@ -205,6 +211,17 @@ def test_a_bad_battery_names_the_field(tmp_path, monkeypatch, change, words):
     with pytest.raises(ValueError) as e:
         bat.load_battery(name)
     assert words in str(e.value)
+
+
+@pytest.mark.parametrize("text, words", [("seconds: [1\n", "not valid YAML"),
+                                         ("seed: " + "7" * 5000 + "\n", "cannot be read as YAML (Exceeds the limit")])
+def test_a_battery_file_yaml_cannot_read_is_named(tmp_path, monkeypatch, text, words):
+    monkeypatch.setattr(bat, "BATTERY_DIR", tmp_path / "configs" / "battery")
+    (tmp_path / "configs" / "battery").mkdir(parents=True)
+    (tmp_path / "configs" / "battery" / "tiny.yaml").write_text(text)
+    with pytest.raises(ValueError) as e:
+        bat.load_battery("tiny")
+    assert str(e.value).startswith("configs/battery/tiny.yaml: " + words.split(" (")[0]) and words in str(e.value)
 
 
 @pytest.mark.parametrize("name", ["../../etc/passwd", "a/b", "", "x" * 65, "no_such_battery"])
@@ -263,6 +280,8 @@ def test_the_committed_batteries_load():
     (["scripted", "--battery", "trunk_damping", "--action-noise", "0.1"], "--action-noise: not with --battery"),
     (["scripted", "--battery", "trunk_damping", "--battery-seed", "-1"], "--battery-seed: battery seed -1: give"),
     (["scripted", "--battery-seed", "70000"], "give --battery NAME"),
+    (["scripted", "--battery", "trunk_damping", "--battery-seed", "50001"], "would repeat some of the battery's own"),
+    (["scripted", "--battery", "trunk_damping", "--json", "/no/such/folder/x.json"], "does not exist; create it first"),
 ])
 def test_the_battery_command_refuses_mistakes_in_one_line(args, words):
     sys.path.insert(0, str(ROOT / "train"))

@@ -371,6 +371,9 @@ CATALOG = [
     ("ppo gamma too large for a float", {"ppo.gamma": 10 ** 400}, "ppo.gamma = 100000000000000000...0000000000000000000 "
      "must be a number in (0, 1]"),
     ("env control_dt too large for a float", {"env.control_dt": 10 ** 400}, "env: control_dt=1000000"),
+    ("total_timesteps too large", {"total_timesteps": 10 ** 400}, "total_timesteps = 100000000000000000...0000000000000000000 "
+     "must be an integer in [1, 9007199254740992]"),
+    ("name with a NUL", {"name": "a\x00b"}, "must be a non-empty folder name of at most 200 bytes"),
     ("a number of 5000 digits", "name: tiny\nseed: " + "7" * 5000 + "\n", "holds a number YAML cannot read"),
     ("ppo batch_size one", {"ppo.batch_size": 1}, "ppo.batch_size = 1 must be an integer >= 2"),
     ("ppo one-step rollouts", {"n_envs": 1, "ppo.n_steps": 1}, "n_steps * n_envs must be >= 2"),

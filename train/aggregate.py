@@ -258,6 +258,11 @@ def evaluate_sweep(sweep: Path, episodes: int = 20, model: str = "best", seconds
     return agg
 
 
+#: the layout of a battery row (amputee_gym/battery.summarize); rows cached in another layout
+#: are computed again (2: each condition keeps its episodes by seed)
+BATTERY_ROWS_FORMAT = 2
+
+
 def battery_trial(sweep: Path, name: str, battery, model: str, episodes: int | None,
                   progress=None) -> dict[str, Any]:
     """One trial's rows on ``battery`` (:func:`amputee_gym.battery.run_battery`), kept in
@@ -278,7 +283,8 @@ def battery_trial(sweep: Path, name: str, battery, model: str, episodes: int | N
     digest = lambda f: hashlib.sha256(Path(f).read_bytes()).hexdigest()  # noqa: E731
     key = {"battery": hashlib.sha256(spec.encode()).hexdigest(), "episodes": episodes,
            "model": str(path.relative_to(run)), "model_sha256": digest(path), "statistics_sha256": digest(norm),
-           "config_sha256": digest(run / "config.yaml"), "amputee_gym": version("amputee_gym")}
+           "config_sha256": digest(run / "config.yaml"), "amputee_gym": version("amputee_gym"),
+           "rows": BATTERY_ROWS_FORMAT}
 
     def rows() -> dict[str, Any]:
         run_kwargs, policy = run_policy(run, path, norm)

@@ -459,6 +459,19 @@ def battery_command(args) -> int:
     return 0
 
 
+def check_output_file(flag: str, path: str) -> None:
+    """Refuse, before any episode runs, an output file that could not be written: its
+    folder missing or not writable, or the path a folder."""
+    p = Path(path)
+    folder = p.parent if str(p.parent) else Path(".")
+    if p.is_dir():
+        raise SystemExit(f"{flag} {path}: a folder; give a file name")
+    if not folder.is_dir():
+        raise SystemExit(f"{flag} {path}: the folder {folder} does not exist; create it first")
+    if not os.access(folder, os.W_OK):
+        raise SystemExit(f"{flag} {path}: the folder {folder} is not writable")
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("target", help=f"a run directory, a sweep directory, or one of {BASELINES}")
@@ -508,6 +521,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--reps", type=int, default=50_000,
                     help="a sweep's bootstrap resamples for each interval (rliable's default 50000)")
     args = ap.parse_args(argv)
+    if args.json is not None:
+        check_output_file("--json", args.json)
     if args.battery is not None:
         return battery_command(args)
     if args.episodes is None:

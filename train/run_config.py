@@ -47,6 +47,11 @@ def _text_number(v: Any, integer: bool = False) -> str:
     return f" (YAML reads {v} as text; write it with a decimal point, e.g. {x!r})"
 
 
+#: the largest whole number a field takes without an upper bound of its own (2^53: every
+#: count here is far below it, and a float holds it exactly)
+MAX_INTEGER = 2 ** 53
+
+
 def _is_int(v: Any) -> bool:
     return isinstance(v, int) and not isinstance(v, bool)
 
@@ -54,9 +59,9 @@ def _is_int(v: Any) -> bool:
 def integer(lo: int, hi: int | None = None) -> Check:
     """A check for an integer field in ``[lo, hi]``."""
     def check(field: str, v: Any) -> None:
-        if _is_int(v) and v >= lo and (hi is None or v <= hi):
+        if _is_int(v) and v >= lo and (v <= hi if hi is not None else v <= MAX_INTEGER):
             return
-        span = f">= {lo}" if hi is None else f"in [{lo}, {hi}]"
+        span = f">= {lo}" if hi is None and not (_is_int(v) and v > MAX_INTEGER) else f"in [{lo}, {hi or MAX_INTEGER}]"
         raise ConfigError(f"{field} = {short_repr(v)} must be an integer {span}{_text_number(v, integer=True)}")
 
     return check
@@ -152,9 +157,10 @@ CHECKPOINT_FIELDS: dict[str, Check] = {"freq_steps": integer(1)}
 
 
 def _name(field: str, v: Any) -> None:
-    if not (isinstance(v, str) and v.strip() and "/" not in v and "\\" not in v and v not in (".", "..")):
-        raise ConfigError(f"{field} = {v!r} must be a non-empty folder name without path separators (the run "
-                          "goes to runs/NAME)")
+    if not (isinstance(v, str) and v.strip() and "/" not in v and "\\" not in v and v not in (".", "..")
+            and v.isprintable() and len(v.encode("utf-8", "surrogatepass")) <= 200):
+        raise ConfigError(f"{field} = {short_repr(v)} must be a non-empty folder name of at most 200 bytes, "
+                          "printable and without path separators (the run goes to runs/NAME)")
 
 
 def _env_mapping(field: str, v: Any) -> None:

@@ -399,7 +399,7 @@ def _walker(src: str, raw: Any, feet: Any, elements: list[Element], actuators: l
                          f"{short_repr(torques)}")
     length = w["leg_length_m"]
     return Walker(legs=tuple(legs), hip_node=hip, symmetric=w.get("symmetric", False),
-                  leg_length_m=float(length) if isinstance(length, int) and not isinstance(length, bool) else length,
+                  leg_length_m=float(length) if is_number(length) else length,
                   torque_actuators=tuple(torques), body_mass_kg=w.get("body_mass_kg"), height_m=w.get("height_m"))
 
 
