@@ -121,16 +121,16 @@ def available() -> list[str]:
 
 def load_battery(name: str) -> Battery:
     """Read and check ``configs/battery/NAME.yaml``; a ValueError names the field at fault."""
-    import yaml
+    from .model.loader import YamlTextError, safe_load_text
 
     path = battery_path(name)
     where = str(path.relative_to(BATTERY_DIR.parents[1]))
     try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as e:
-        raise ValueError(f"{where}: not valid YAML: {' '.join(str(e).split())}") from None
-    except (ValueError, UnicodeDecodeError) as e:  # a number of more digits than Python reads; not text
-        raise ValueError(f"{where}: cannot be read as YAML ({' '.join(str(e).split())})") from None
+        data = safe_load_text(path.read_text())
+    except YamlTextError as e:
+        raise ValueError(f"{where}: {e}") from None
+    except UnicodeDecodeError:
+        raise ValueError(f"{where}: not UTF-8 text; a battery is a YAML file") from None
     if not isinstance(data, dict):
         raise ValueError(f"{where}: a battery is a mapping (name, about, episodes, seconds, seed, env, conditions)")
     unknown = sorted(set(data) - {"name", "about", "episodes", "seconds", "seed", "env", "conditions"})

@@ -214,7 +214,7 @@ def test_a_bad_battery_names_the_field(tmp_path, monkeypatch, change, words):
 
 
 @pytest.mark.parametrize("text, words", [("seconds: [1\n", "not valid YAML"),
-                                         ("seed: " + "7" * 5000 + "\n", "cannot be read as YAML (Exceeds the limit")])
+                                         ("seed: " + "7" * 5000 + "\n", "holds a number YAML cannot read (Exceeds the limit")])
 def test_a_battery_file_yaml_cannot_read_is_named(tmp_path, monkeypatch, text, words):
     monkeypatch.setattr(bat, "BATTERY_DIR", tmp_path / "configs" / "battery")
     (tmp_path / "configs" / "battery").mkdir(parents=True)

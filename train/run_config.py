@@ -10,10 +10,9 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-import yaml
 
-from amputee_gym.env.ranges import is_number
-from amputee_gym.model.loader import yaml_problem
+from amputee_gym.finite import is_number
+from amputee_gym.model.loader import YamlTextError, safe_load_text
 from amputee_gym.model.model import short_repr
 
 CONFIG_KEYS = {"name", "env", "max_episode_steps", "n_envs", "seed", "total_timesteps", "normalize", "ppo", "eval",
@@ -58,10 +57,12 @@ def _is_int(v: Any) -> bool:
 
 def integer(lo: int, hi: int | None = None) -> Check:
     """A check for an integer field in ``[lo, hi]``."""
+    top = MAX_INTEGER if hi is None else hi
+
     def check(field: str, v: Any) -> None:
-        if _is_int(v) and v >= lo and (v <= hi if hi is not None else v <= MAX_INTEGER):
+        if _is_int(v) and lo <= v <= top:
             return
-        span = f">= {lo}" if hi is None and not (_is_int(v) and v > MAX_INTEGER) else f"in [{lo}, {hi or MAX_INTEGER}]"
+        span = f"in [{lo}, {top}]" if hi is not None or (_is_int(v) and v > top) else f">= {lo}"
         raise ConfigError(f"{field} = {short_repr(v)} must be an integer {span}{_text_number(v, integer=True)}")
 
     return check
@@ -204,11 +205,9 @@ def read_config(path: str | Path, _chain: tuple[Path, ...] = ()) -> dict:
     except OSError as e:
         raise SystemExit(f"{where}: cannot be read ({e.strerror})") from None
     try:
-        cfg = yaml.safe_load(text)
-    except yaml.YAMLError as e:
-        raise SystemExit(f"{where}: not valid YAML: {yaml_problem(e)}") from None
-    except ValueError as e:  # an integer of more digits than Python converts
-        raise SystemExit(f"{where}: holds a number YAML cannot read ({' '.join(str(e).split())})") from None
+        cfg = safe_load_text(text)
+    except YamlTextError as e:
+        raise SystemExit(f"{where}: {e}") from None
     if not isinstance(cfg, dict):
         raise SystemExit(f"{where}: a training config is a mapping of fields (name: ..., env: ..., ppo: ...); "
                          f"this file holds {type(cfg).__name__ if cfg is not None else 'nothing'}")

@@ -75,6 +75,9 @@ from run_config import (  # noqa: E402
     plain_config,
 )
 
+from amputee_gym.model.loader import YamlTextError, safe_load_text  # noqa: E402
+from amputee_gym.model.model import short_repr  # noqa: E402
+
 #: the mappings of a config whose fields ``--set`` may name, with their checks
 SECTION_FIELDS = {"ppo": PPO_FIELDS, "normalize": NORMALIZE_FIELDS, "eval": EVAL_FIELDS,
                   "checkpoint": CHECKPOINT_FIELDS}
@@ -124,9 +127,9 @@ def parse_value(text: str) -> Any:
     """A ``--set`` value as YAML reads it, except that numbers in exponent notation
     (``3e-4``, ``1e5``), which PyYAML reads as text, are numbers (``1e5`` an integer)."""
     try:
-        v = yaml.safe_load(text)
-    except (yaml.YAMLError, ValueError) as e:  # ValueError: an integer of more digits than Python converts
-        raise ValueError(f"{text[:40]!r} is not a YAML value ({' '.join(str(e).split())})") from None
+        v = safe_load_text(text)
+    except YamlTextError as e:
+        raise ValueError(f"{short_repr(text)} is not a YAML value ({e})") from None
     if isinstance(v, str):
         try:
             x = float(v)

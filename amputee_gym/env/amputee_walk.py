@@ -32,7 +32,7 @@ from .actions import ACTION_MODES, MAX_DAMPING_NS_M, Damping, HipTorque, build_a
 from .job_stepping import JobStepping
 from .observations import ObservationLayout
 from .pickling import PicklesByArguments
-from .ranges import is_number as _is_number
+from ..finite import is_number as _is_number
 from .rewards import RENAMED_KEYWORDS, Reward, StepOutcome, resolve_weights
 from .termination import check_fall_limits, env_fall_check
 

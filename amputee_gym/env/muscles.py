@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .actions import ActionMode, Damping, composite
-from .ranges import is_number
+from ..finite import is_number
 
 if TYPE_CHECKING:
     from ..equations.compiled import CompiledSystem

@@ -1,14 +1,11 @@
-"""The checks shared by the env's drawn settings (terrain, randomisation): a finite
-number (:func:`amputee_gym.finite.is_number`), and a number or (low, high) pair read as
-a range."""
+"""The check shared by the env's drawn settings (terrain, randomisation): a number or a
+(low, high) pair read as a range."""
 
 from __future__ import annotations
 
 from typing import Any
 
 from ..finite import is_number
-
-__all__ = ["as_range", "is_number"]
 
 
 def as_range(v: Any) -> tuple[float, float] | None:

@@ -29,7 +29,8 @@ from typing import Any
 import numpy as np
 
 from ..model.terrain import Terrain
-from .ranges import as_range, is_number
+from ..finite import is_number
+from .ranges import as_range
 
 #: kind -> {field: (low bound, high bound, unit)}
 TERRAIN_KINDS: dict[str, dict[str, tuple[float, float, str]]] = {

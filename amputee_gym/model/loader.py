@@ -139,6 +139,22 @@ def yaml_problem(exc: yaml.YAMLError) -> str:
     return f"{where}{problem}"
 
 
+class YamlTextError(ValueError):
+    """Text that YAML cannot read: its message is the problem in one line."""
+
+
+def safe_load_text(text: str) -> Any:
+    """``yaml.safe_load(text)``, with what stops it as one :class:`YamlTextError`: a syntax
+    error ("not valid YAML: line L, column C: ..."), or an integer of more digits than
+    Python converts ("holds a number YAML cannot read (...)")."""
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise YamlTextError(f"not valid YAML: {yaml_problem(exc)}") from None
+    except ValueError as exc:
+        raise YamlTextError(f"holds a number YAML cannot read ({' '.join(str(exc).split())})") from None
+
+
 def _scan_events(text: str, path: Path) -> None:
     """Walk the file's YAML events (an iterative parse: no recursion, no objects built)
     and refuse nesting deeper than :data:`MAX_YAML_DEPTH` or more than
@@ -204,7 +220,7 @@ def read_model_file(path: Path) -> Any:
         return loader.construct_document(node)
     except yaml.YAMLError as exc:
         raise ModelError(f"{path}: not valid YAML: {yaml_problem(exc)}") from None
-    except ValueError as exc:  # an integer of more digits than Python converts
+    except ValueError as exc:  # an integer of more digits than Python converts (as safe_load_text)
         raise ModelError(f"{path}: holds a number YAML cannot read ({' '.join(str(exc).split())})") from None
     finally:
         loader.dispose()
