@@ -329,3 +329,29 @@ def test_ground_reaction_is_an_array_per_foot_and_events_appear_when_they_happen
         if "events" in info:
             assert info["events"] and all(len(e) == 3 for e in info["events"])
     assert 0 < seen_events < 60
+
+
+def test_action_noise_is_gaussian_of_its_std_and_reproducible():
+    """``action_noise``: N(0, σ²) on each entry before the clip, from the env's generator."""
+    env = AmputeeWalkEnv(action_mode="hip", slope_deg=0.0, action_noise=0.1, gait_samples=False)
+    draws = []
+    for seed in (3, 3):
+        env.reset(seed=seed)
+        got = []
+        for _ in range(200):
+            _, _, terminated, _, _ = env.step(np.zeros(1, dtype=np.float32))
+            got.append(float(env.last_action[0]))
+            if terminated:
+                env.reset()
+        draws.append(got)
+    assert draws[0] == draws[1]  # the same seed, the same noise
+    x = np.array(draws[0])
+    assert abs(x.mean()) < 3 * 0.1 / np.sqrt(len(x))
+    assert x.std() == pytest.approx(0.1, rel=0.15)  # 200 draws: the std's standard error is 5 %
+    quiet = AmputeeWalkEnv(action_mode="hip", slope_deg=0.0, gait_samples=False)
+    quiet.reset(seed=3)
+    quiet.step(np.array([0.3], dtype=np.float32))
+    assert quiet.last_action[0] == pytest.approx(0.3)
+    for bad in (-0.1, 1.5, float("nan"), "0.1"):
+        with pytest.raises(ValueError, match="action_noise="):
+            AmputeeWalkEnv(action_noise=bad)

@@ -154,6 +154,7 @@ class AmputeeWalkEnv(WalkerEnvCore):
                  sim_dt: float = 2e-3, reward_weights: dict[str, float] | None = None,
                  max_hip_torque: float | None = None, damping_bounds: tuple[float, float] = (0.0, 3000.0),
                  reset_noise_scale: float = 0.002, randomize: dict[str, float] | None = None,
+                 action_noise: float = 0.0,
                  fall_height: float = FALL_HEIGHT, max_knee_flexion: float = MAX_KNEE_FLEXION_RAD,
                  render_mode: str | None = None, formulation: str = "reduced", solver: dict[str, Any] | None = None,
                  blas_threads: int | None = 1, gait_samples: bool = True, **renamed: Any):
@@ -171,6 +172,7 @@ class AmputeeWalkEnv(WalkerEnvCore):
         self.reward = Reward(args["reward_weights"])
         self.reward.check_env(self)
         self.reset_noise_scale, self.randomize = args["reset_noise_scale"], args["randomize"]
+        self.action_noise = args["action_noise"]
         self.model = load_model(model)
         self.model_name = self.model.name
         if self.model.walker is None:

@@ -97,6 +97,14 @@ def check_noise_scale(scale: Any) -> float:
     return float(scale)
 
 
+def check_action_noise(sigma: Any) -> float:
+    """``action_noise`` [the action's normalised units]: a finite number in [0, 1]."""
+    if not (is_number(sigma) and 0 <= sigma <= 1):
+        raise ValueError(f"action_noise={short(sigma)} must be a number in [0, 1] (the standard deviation of "
+                         "Gaussian noise on the action's [-1, 1] entries; 0 turns it off)")
+    return float(sigma)
+
+
 def check_common(render_mode: Any, render_modes: list[str], gait_samples: Any, formulation: Any,
                  blas_threads: Any) -> None:
     """The arguments every walker env takes: ``render_mode``, ``gait_samples``,

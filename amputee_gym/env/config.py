@@ -25,7 +25,7 @@ from ..model.terrain import Terrain
 from ..walkers.falls import FALL_HEIGHT, MAX_KNEE_FLEXION_RAD
 from .actions import ACTION_MODES
 from .conditions import check_push, check_target_speed
-from .checks import check_damping_bounds, check_noise_scale, check_solver, check_timing, short
+from .checks import check_action_noise, check_damping_bounds, check_noise_scale, check_solver, check_timing, short
 from .muscles import TRUNK_ACTION_MODES, check_residual_fraction
 from .rewards import resolve_weights
 from .sensing import OBSERVATIONS
@@ -213,6 +213,9 @@ class AmputeeWalkConfig:
                                    check_noise_scale)
     randomize: Any = arg(None, "", "hat_mass, foot_mass, damping -> a fraction, each scaled by U(1 ± it) per "
                          "episode", check_randomize, mapping=True)
+    action_noise: float = arg(0.0, "action units", "std of Gaussian noise added to each action entry before "
+                              "clipping to [-1, 1] (0.1: 6 N·m of hip torque at 60 N·m), a disturbance to train "
+                              "under", check_action_noise)
     fall_height: float = arg(FALL_HEIGHT, "leg lengths", "the hip height below which the walker has fallen")
     max_knee_flexion: float = arg(MAX_KNEE_FLEXION_RAD, "rad", "the knee flexion past which the walker has fallen")
     render_mode: Any = arg(None, "", "human, rgb_array or None", _one_of("render_mode", lambda: ["human", "rgb_array"], True))

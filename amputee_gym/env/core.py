@@ -109,6 +109,9 @@ class WalkerEnvCore(JobStepping, gym.Env):
     #: the task's argument record (:mod:`.config`): its checks, and its
     #: ``STATE_ARGUMENTS``, under which a state is made
     CONFIG: ClassVar[type] = object
+    #: std of the Gaussian noise on each action entry, in its [-1, 1] units (an env
+    #: argument where the task has one)
+    action_noise: float = 0.0
 
     def obs_index(self, name: str) -> int:
         """The index of observation entry ``name`` (:attr:`observation_names`, the
@@ -156,8 +159,9 @@ class WalkerEnvCore(JobStepping, gym.Env):
         return self.sim.project(z, zd, p, active)
 
     def _checked_action(self, action: Any) -> list[float]:
-        """The action as the mode's entries, clipped to [-1, 1] (kept as
-        ``last_action``); a bad one raises ValueError naming it."""
+        """The action as the mode's entries, with ``action_noise``'s Gaussian noise (drawn
+        from the env's generator) added, clipped to [-1, 1] (kept as ``last_action``); a
+        bad one raises ValueError naming it."""
         try:
             a = np.asarray(action) if not isinstance(action, np.ndarray) else action
         except (TypeError, ValueError):  # a ragged nesting of lists
@@ -173,6 +177,8 @@ class WalkerEnvCore(JobStepping, gym.Env):
             if not math.isfinite(x):
                 raise ValueError(f"action {short(vals)} contains NaN or infinity; actions must be finite numbers in "
                                  "[-1, 1]")
+        if self.action_noise > 0:
+            vals = (np.asarray(vals) + self.action_noise * self.np_random.standard_normal(len(vals))).tolist()
         vals = [min(max(x, -1.0), 1.0) for x in vals]
         self.last_action = np.array(vals)
         return vals
