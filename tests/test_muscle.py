@@ -187,6 +187,22 @@ def test_fixed_step_follows_the_integrated_unit():
     assert np.max(np.abs(np.array(forces) - ref["tendon_force"][1:])) / 2000.0 < 0.01
 
 
+@pytest.mark.parametrize("curves", [GeyerHerr2010(), DeGrooteFregly2016()], ids=["geyer", "dgf"])
+@pytest.mark.parametrize("pennation", [0.0, 0.3])
+def test_the_fibre_step_is_backward_euler_on_the_fibre_velocity(curves, pennation):
+    """The step's l_M' (solved in the fibre's velocity) satisfies l_M' = l_M + h v_M(a', l_M'),
+    with v_M from :meth:`fiber_velocity`'s own solve (Newton on the fibre's balance)."""
+    rng = np.random.default_rng(7)
+    mtu = MuscleTendonUnit(3000.0, 0.1, 0.3, max_contraction_velocity=12.0, curves=curves,
+                           activation=FirstOrderActivation(0.01), fiber_damping=0.01,
+                           pennation_angle_at_optimal=pennation)
+    for _ in range(60):
+        u, a, l_m = rng.uniform(0, 1), rng.uniform(0, 1), rng.uniform(0.07, 0.13)
+        l_mtu, v_mtu, h = rng.uniform(0.37, 0.43), rng.uniform(-0.5, 0.5), float(rng.choice([1e-4, 2e-3]))
+        a1, l1 = mtu.step(u, a, l_m, l_mtu, v_mtu, h)
+        assert l1 == pytest.approx(l_m + h * mtu.fiber_velocity(a1, l_mtu, v_mtu, l1), abs=1e-12)
+
+
 @pytest.mark.parametrize("call, match", [
     (lambda m: m.step(1.5, 0.1, 0.1, 0.31, 0.0, 0.002), r"excitation u = 1.5 must lie in \[0, 1\]"),
     (lambda m: m.step(0.5, 0.1, 0.1, 0.31, 0.0, -0.002), "h = -0.002 must be a positive number"),

@@ -225,6 +225,8 @@ class GeyerHerr2010(CurveSet):
                 raise ValueError(f"GeyerHerr2010.{name} = {getattr(self, name)!r} must be {valid[name]}")
 
     def active_force_length(self, lm: ArrayLike) -> ArrayLike:
+        if isinstance(lm, float):  # the muscles' step calls these on scalars: math is ~10x numpy's speed
+            return math.exp(self.c * abs((lm - 1.0) / self.w) ** 3)
         return np.exp(self.c * np.abs((lm - 1.0) / self.w) ** 3)
 
     def active_force_length_derivative(self, lm: ArrayLike) -> ArrayLike:
@@ -232,6 +234,8 @@ class GeyerHerr2010(CurveSet):
         return self.active_force_length(lm) * 3.0 * self.c * x * np.abs(x) / self.w
 
     def passive_force_length(self, lm: ArrayLike) -> ArrayLike:
+        if isinstance(lm, float):
+            return (max(lm - 1.0, 0.0) / self.w) ** 2
         return (np.maximum(lm - 1.0, 0.0) / self.w) ** 2
 
     def passive_force_length_derivative(self, lm: ArrayLike) -> ArrayLike:
@@ -241,6 +245,8 @@ class GeyerHerr2010(CurveSet):
         return np.maximum(lm - 1.0, 0.0) ** 3 / (3.0 * self.w ** 2)
 
     def buffer_force_length(self, lm: ArrayLike) -> ArrayLike:
+        if isinstance(lm, float):
+            return (max(1.0 - self.w - lm, 0.0) / (0.5 * self.w)) ** 2
         return (np.maximum(1.0 - self.w - lm, 0.0) / (0.5 * self.w)) ** 2
 
     def buffer_force_length_derivative(self, lm: ArrayLike) -> ArrayLike:
@@ -248,6 +254,11 @@ class GeyerHerr2010(CurveSet):
 
     def force_velocity(self, v: ArrayLike) -> ArrayLike:
         K, N = self.K, self.N
+        if isinstance(v, float):
+            if v < 0.0:
+                return (1.0 + v) / (1.0 - K * v)
+            vl = min(v, 1.0)
+            return N + (N - 1.0) * (vl - 1.0) / (7.56 * K * vl + 1.0) + max(v - 1.0, 0.0) / FAST_LENGTHENING_SLOPE
         v = np.asarray(v, dtype=float)
         vs, vl, vf = np.minimum(v, 0.0), np.clip(v, 0.0, 1.0), np.maximum(v - 1.0, 0.0)
         return np.where(v < 0.0, (1.0 + vs) / (1.0 - K * vs),
@@ -255,6 +266,10 @@ class GeyerHerr2010(CurveSet):
 
     def force_velocity_derivative(self, v: ArrayLike) -> ArrayLike:
         K, N = self.K, self.N
+        if isinstance(v, float):
+            if v < 0.0:
+                return (1.0 + K) / (1.0 - K * v) ** 2
+            return (N - 1.0) * (1.0 + 7.56 * K) / (7.56 * K * v + 1.0) ** 2 if v <= 1.0 else 1.0 / FAST_LENGTHENING_SLOPE
         v = np.asarray(v, dtype=float)
         vs, vl = np.minimum(v, 0.0), np.clip(v, 0.0, 1.0)
         return np.where(v < 0.0, (1.0 + K) / (1.0 - K * vs) ** 2,
@@ -271,6 +286,8 @@ class GeyerHerr2010(CurveSet):
                                  1.0 + FAST_LENGTHENING_SLOPE * (f - N)))
 
     def tendon_force_length(self, lt: ArrayLike) -> ArrayLike:
+        if isinstance(lt, float):
+            return (max(lt - 1.0, 0.0) / self.tendon_reference_strain) ** 2
         return (np.maximum(lt - 1.0, 0.0) / self.tendon_reference_strain) ** 2
 
     def tendon_force_length_derivative(self, lt: ArrayLike) -> ArrayLike:

@@ -216,17 +216,21 @@ class MuscleTendonUnit:
         """(ȧ [1/s], l̇_M [m/s]) at excitation ``u`` (l̇_M = v_M; for a rigid tendon too)."""
         return self.activation.derivative(u, a), self.fiber_velocity(a, l_mtu, v_mtu, l_m)
 
-    def outputs(self, a: float, l_mtu: float, v_mtu: float, l_m: float | None = None) -> dict[str, float]:
+    def outputs(self, a: float, l_mtu: float, v_mtu: float, l_m: float | None = None,
+                v_m: float | None = None) -> dict[str, float]:
         """Everything about the unit at a state: ``fiber_length`` [m], ``fiber_velocity``
         [m/s], ``tendon_length`` [m], ``tendon_force`` [N] (its pull on the skeleton), the
         fibre forces of :meth:`fiber_forces`, ``pennation_angle`` [rad], and the powers
         ``fiber_active_power`` −(active + damping) v_M, ``fiber_passive_power`` −passive v_M,
-        ``tendon_power`` −F_T v_T [W] (OpenSim's signs: positive when the element does work)."""
+        ``tendon_power`` −F_T v_T [W] (OpenSim's signs: positive when the element does work).
+        ``v_m``: the fibre's velocity [m/s] where the caller has it (a backward-Euler step's
+        (l_M' − l_M)/h, which balances the tendon at l_M'), else solved here."""
         if self.rigid_tendon:
             l_m = self.rigid_fiber_length(l_mtu)
         elif l_m is None:
             raise ValueError("MuscleTendonUnit.outputs: a unit with a compliant tendon needs its fibre length l_m [m]")
-        v_m = self.fiber_velocity(a, l_mtu, v_mtu, l_m)
+        if v_m is None or self.rigid_tendon:
+            v_m = self.fiber_velocity(a, l_mtu, v_mtu, l_m)
         cos_a = self.cos_pennation(l_m)
         out = self.fiber_forces(a, l_m, v_m)
         l_t = self.tendon_slack_length if self.rigid_tendon else self.tendon_length(l_mtu, l_m)
@@ -260,6 +264,9 @@ class MuscleTendonUnit:
             raise ValueError(f"MuscleTendonUnit.step: l_MTU = {l_mtu:.6g} m leaves the fibre no room "
                              f"(l_slack = {self.tendon_slack_length:.6g} m)")
 
+        if self.fiber_damping > 0.0:
+            return a1, self._backward_euler_fiber(a1, l_m, l_mtu, h, floor, ceiling)
+
         def g(x: float) -> float:
             return x - l_m - h * self.fiber_velocity(a1, l_mtu, v_mtu, x)
 
@@ -286,6 +293,55 @@ class MuscleTendonUnit:
             raise ValueError(f"MuscleTendonUnit.step: no fibre length in [{lo:.6g}, {hi:.6g}] m balances the "
                              f"tendon (l_MTU = {l_mtu:.6g} m, a = {a1:.4g})")
         return a1, brentq(g, lo, hi, xtol=1e-14 * self.optimal_fiber_length, rtol=1e-14)
+
+
+    def _backward_euler_fiber(self, a: float, l_m: float, l_mtu: float, h: float, floor: float,
+                              ceiling: float) -> float:
+        """l_M' of the backward-Euler step, solved in the fibre's velocity: the ṽ at which the
+        fibre at l_M' = l_M + h ṽ v_max l_opt, moving at ṽ, balances its tendon (the
+        equation of :meth:`step`, without a solve for v_M inside each trial length; a fibre
+        with damping has a residual increasing in ṽ). Brent's method in a bracket grown
+        from ṽ = 0, with l_M' kept in [``floor``, ``ceiling``]."""
+        c, F = self.curves, self.max_isometric_force
+        l_opt, v_scale = self.optimal_fiber_length, h * self.max_fiber_velocity
+        beta, scaled = self.fiber_damping, c.PASSIVE_SCALED_BY_VELOCITY
+        slack, h2 = self.tendon_slack_length, self.fiber_width ** 2
+        lo_v, hi_v = (floor - l_m) / v_scale, (ceiling - l_m) / v_scale
+
+        def residual(v: float) -> float:
+            x = l_m + v_scale * v
+            lm = x / l_opt
+            cos_a = math.sqrt(max(x * x - h2, 0.0)) / x if h2 > 0.0 else 1.0
+            fl, fpe, fbe = (float(c.active_force_length(lm)), float(c.passive_force_length(lm)),
+                            float(c.buffer_force_length(lm)))
+            fv = float(c.force_velocity(v))
+            fiber = a * fl * fv + fpe - fbe + beta * v + (fpe * (fv - 1.0) if scaled else 0.0)
+            tendon = max(float(c.tendon_force_length((l_mtu - x * cos_a) / slack)), 0.0)
+            return fiber * cos_a - tendon
+
+        r0 = residual(min(max(0.0, lo_v), hi_v))
+        if r0 == 0.0:
+            return min(max(l_m, floor), ceiling)
+        lo = hi = min(max(0.0, lo_v), hi_v)
+        r_lo = r_hi = r0
+        step = 0.05
+        for _ in range(60):
+            if r0 > 0.0:
+                lo = max(lo - step, lo_v)
+                r_lo = residual(lo)
+                if r_lo <= 0.0 or lo == lo_v:
+                    break
+            else:
+                hi = min(hi + step, hi_v)
+                r_hi = residual(hi)
+                if r_hi >= 0.0 or hi == hi_v:
+                    break
+            step *= 2.0
+        if r_lo * r_hi > 0.0:
+            raise ValueError(f"MuscleTendonUnit.step: no fibre length in [{l_m + v_scale * lo:.6g}, "
+                             f"{l_m + v_scale * hi:.6g}] m balances the tendon (l_MTU = {l_mtu:.6g} m, a = {a:.4g})")
+        v = brentq(residual, lo, hi, xtol=1e-14, rtol=1e-14)
+        return l_m + v_scale * v
 
 
 def simulate(mtu: MuscleTendonUnit, excitation: Callable[[float], float], length: Callable[[float], float],

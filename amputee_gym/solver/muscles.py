@@ -80,14 +80,17 @@ class Muscles:
         for m in self.items:
             p[m.i_l] = m.unit.equilibrium_fiber_length(float(p[m.i_a]), float(raw[m.a_length]), float(raw[m.a_speed]))
 
-    def rates(self, p: np.ndarray, aux: dict[str, Any]) -> dict[str, dict[str, float]]:
+    def rates(self, p: np.ndarray, aux: dict[str, Any],
+              fiber_velocities: list[float] | None = None) -> dict[str, dict[str, float]]:
         """Each muscle's state at ``p`` and the kernel outputs ``aux``: the unit's outputs
-        (``MuscleTendonUnit.outputs``) and its metabolic rates [W] under ``metabolic_*``."""
+        (``MuscleTendonUnit.outputs``) and its metabolic rates [W] under ``metabolic_*``;
+        ``fiber_velocities`` [m/s], in the muscles' order, where known (a step's)."""
         raw = aux["raw"]
         out = {}
-        for m in self.items:
+        for k, m in enumerate(self.items):
             u, a, l_m = float(p[m.i_u]), float(p[m.i_a]), float(p[m.i_l])
-            o = m.unit.outputs(a, float(raw[m.a_length]), float(raw[m.a_speed]), l_m)
+            v_m = None if fiber_velocities is None else fiber_velocities[k]
+            o = m.unit.outputs(a, float(raw[m.a_length]), float(raw[m.a_speed]), l_m, v_m)
             r = self.metabolics.rates(m.unit, m.fibres, u, a, l_m, o["fiber_velocity"], o["active"],
                                       o["active_force_length"])
             o.update({f"metabolic_{k}": v for k, v in r.items()})
@@ -100,13 +103,16 @@ class Muscles:
         metabolic energy [J] of the step."""
         raw = aux["raw"]
         p = s.p.copy()
+        velocities = []
         for m in self.items:
+            l0 = float(p[m.i_l])
             try:
-                a, l_m = m.unit.step(float(p[m.i_u]), float(p[m.i_a]), float(p[m.i_l]), float(raw[m.a_length]),
+                a, l_m = m.unit.step(float(p[m.i_u]), float(p[m.i_a]), l0, float(raw[m.a_length]),
                                      float(raw[m.a_speed]), h)
             except ValueError as exc:
                 raise ValueError(f"muscle {m.name!r}: {exc}") from None
             p[m.i_a], p[m.i_l] = a, l_m
+            velocities.append((l_m - l0) / h)  # the step's velocity, which balances the tendon at l_m
         s.p = p
         s.clear_cache()
-        return h * sum(o["metabolic_total"] for o in self.rates(p, aux).values())
+        return h * sum(o["metabolic_total"] for o in self.rates(p, aux, velocities).values())
