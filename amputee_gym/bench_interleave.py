@@ -34,6 +34,7 @@ WALKER2D = "Walker2d-v5"
 #: the default env, in the current tree and in the baseline tree
 HIP = "AmputeeWalk-v1 hip"
 TRUNK = "AmputeeWalkTrunk-v1 body"
+MUSCLE = "AmputeeWalkTrunk-v1 muscle excitations"
 BASELINE_HIP = "baseline AmputeeWalk-v1 hip"
 BASELINE_TRUNK = "baseline AmputeeWalkTrunk-v1 body"
 #: the control period [s] and solver step [s] of our envs' cases (a finer step cannot buy the figure)
@@ -79,6 +80,11 @@ register_case(HIP, "gym_case", {"env_id": "AmputeeWalk-v1", "env_kwargs": dict(_
 register_case(TRUNK, "gym_case",
               {"env_id": "AmputeeWalkTrunk-v1", "env_kwargs": dict(_OUR_KWARGS, action_mode="body")},
               description="the trunk walker, body mode, control_dt 20 ms, sim_dt 2 ms, random actions in ±0.2")
+register_case(MUSCLE, "gym_case",
+              {"env_id": "AmputeeWalkTrunk-v1",
+               "env_kwargs": dict(_OUR_KWARGS, model="amputee_walker_muscle", action_mode="excitations")},
+              description="the muscle walker, excitations mode (10 Hill muscles stepped in Python), control_dt "
+                          "20 ms, sim_dt 2 ms, random actions in ±0.2 (excitations 0.4-0.6)")
 register_case(BASELINE_HIP, "gym_case",
               {"env_id": "AmputeeWalk-v1", "env_kwargs": dict(_OUR_KWARGS, action_mode="hip")}, tree="baseline", description="the baseline checkout's default env, same settings")
 register_case(BASELINE_TRUNK, "gym_case",

@@ -188,6 +188,7 @@ def run_episode(env: AmputeeWalkEnv, policy: Policy, seed: int, max_steps: int =
         "speed_m_s": d / t if t > 0 else 0.0,
         "cot_mech": env.episode.positive_work / (weight * d) if d > 1e-6 else float("nan"),
         "hydraulic_J": env.episode.hydraulic_work, "positive_work_J": env.episode.positive_work,
+        "metabolic_J": env.episode.metabolic_energy,
         "heel_strikes": len(strikes),
         # a swing foot below the ground that is not a heel strike: the simulator counts it
         # and lets it pass (physics.md §6), so a gait can rely on it; per walking step

@@ -174,6 +174,7 @@ class AmputeeWalkEnv(WalkerEnvCore):
         self.reset_noise_scale, self.randomize = args["reset_noise_scale"], args["randomize"]
         self.action_noise = args["action_noise"]
         self.model = load_model(model)
+        self.reward.check_model(self.model)
         self.model_name = self.model.name
         if self.model.walker is None:
             raise ValueError(f"model {self.model.name!r} has no walker: section (legs, feet, hip); AmputeeWalk "

@@ -26,6 +26,7 @@ from ..walkers.falls import FALL_HEIGHT, MAX_KNEE_FLEXION_RAD
 from .actions import ACTION_MODES
 from .conditions import check_push, check_target_speed
 from .checks import check_action_noise, check_damping_bounds, check_noise_scale, check_solver, check_timing, short
+from .excitations import EXCITATION_MODES
 from .muscles import TRUNK_ACTION_MODES, check_residual_fraction
 from .rewards import resolve_weights
 from .sensing import OBSERVATIONS
@@ -238,7 +239,8 @@ class AmputeeWalkTrunkConfig:
                                                   "target_speed_m_s", "residual_fraction", "damping_bounds")
 
     action_mode: str = arg("body", "", "what the action sets (muscles.py): hips, body, body+damping, *_targets, "
-                           "body_pd, damping, body_residual", _one_of("action_mode", lambda: tuple(TRUNK_ACTION_MODES)))
+                           "body_pd, damping, body_residual; a muscle walker's " + ", ".join(EXCITATION_MODES),
+                           _one_of("action_mode", lambda: tuple(TRUNK_ACTION_MODES)))
     terrain: Any = arg(None, "", "a Terrain, a mapping drawn per episode (terrain_draw.py), or None (level)",
                        _terrain)
     control_dt: float = arg(0.02, "s", "the time between actions")

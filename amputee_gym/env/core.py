@@ -81,6 +81,9 @@ INFO_KEYS: dict[str, tuple[str, str]] = {
                                "until the hip has moved forward"),
     "positive_actuator_work_J": ("J", "the actuators' positive work in the episode (negative work not refunded)"),
     "hydraulic_work_J": ("J", "the hydraulic's dissipation in the episode"),
+    "metabolic_power_W": ("W", "the muscles' metabolic power over the step (Umberger 2003/2010, no basal rate; 0 "
+                               "without muscles)"),
+    "metabolic_energy_J": ("J", "the muscles' metabolic energy in the episode"),
     "steps": ("1", "the solver's steps in the episode"),
     "heel_strikes": ("1", "the heel strikes in the episode"),
     "ground_reaction_N": ("N", "each foot's ground reaction (x, y), one row per foot"),
@@ -216,6 +219,7 @@ class WalkerEnvCore(JobStepping, gym.Env):
         e1 = sim.state.energy
         pos_work = self._step_work_J(e0, e1)
         hyd = e1.hydraulic - e0.hydraulic
+        met = e1.metabolic - e0.metabolic
         events = sim.events[self._events_seen:]
         self._events_seen = len(sim.events)
         aux = sim.aux()
@@ -228,12 +232,13 @@ class WalkerEnvCore(JobStepping, gym.Env):
             target_speed_m_s=self._commanded_speed(),
             positive_work_J=pos_work, hydraulic_work_J=hyd, weight_N=self.weight_N,
             leg_length_m=self.model.walker.leg_length_m, step_lengths_m=step_lengths, impact_loss_J=impact_J,
-            healthy=healthy))
+            healthy=healthy, metabolic_J=met))
         ep = self.episode
         ep.distance += x1 - x0
         ep.positive_work += pos_work
         ep.hydraulic_work += hyd
-        info = self._step_info(terms, v, pos_work, hyd, self.weight_N, self._ground_reaction_rows(aux), events)
+        ep.metabolic_energy += met
+        info = self._step_info(terms, v, pos_work, hyd, self.weight_N, self._ground_reaction_rows(aux), events, met)
         info.update(self._info_extras())
         info.update(ends)
         out = self._finish_step(self._get_obs(), reward, terminated, info)
@@ -263,7 +268,8 @@ class WalkerEnvCore(JobStepping, gym.Env):
         return {name: getattr(self, name)() for name in self.reward.reads}
 
     def _step_info(self, terms: dict[str, float], velocity_m_s: float, positive_work_J: float, hydraulic_J: float,
-                   weight_N: float, ground_reaction_N: np.ndarray, events: list) -> dict[str, Any]:
+                   weight_N: float, ground_reaction_N: np.ndarray, events: list,
+                   metabolic_J: float = 0.0) -> dict[str, Any]:
         """The step's :data:`INFO_KEYS` (and ``events``, on a step with events: a key less
         to merge in vector envs on most steps), from the step's work and the episode's
         bookkeeping after it."""
@@ -272,6 +278,7 @@ class WalkerEnvCore(JobStepping, gym.Env):
             "reward_terms": terms, "velocity_m_s": velocity_m_s, "actuator_power_W": positive_work_J / dt,
             "hydraulic_power_W": hydraulic_J / dt, "distance_m": ep.distance,
             "positive_actuator_work_J": ep.positive_work, "hydraulic_work_J": ep.hydraulic_work,
+            "metabolic_power_W": metabolic_J / dt, "metabolic_energy_J": ep.metabolic_energy,
             "steps": s.steps, "heel_strikes": ep.heel_strikes, "ground_reaction_N": ground_reaction_N, "time_s": s.t,
         }
         if ep.distance > 1e-9:  # defined once the hip has moved forward

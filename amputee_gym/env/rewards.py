@@ -9,6 +9,7 @@ reported in ``info["reward_terms"]``.
 |---|---|---|---|
 | ``forward`` | ``v``: hip displacement along the slope over Δ, divided by Δ | m/s | 1.0 |
 | ``energy`` | ``−(P_act⁺ + P_hyd) / (m g)``: positive actuator power and hydraulic dissipation, averaged over Δ, per body weight (so their ratio to ``v`` is a mechanical cost of transport) | m/s | 1.0 |
+| ``metabolic`` | ``−E_met / (m g Δ)``: the muscles' metabolic energy over Δ (Umberger et al. 2003/2010, without the basal rate; ``EnergyLedger.metabolic``), per body weight and Δ, so that its ratio to ``v`` is a metabolic cost of transport (a walker with muscles; the env refuses a weight without them) | m/s | 0 |
 | ``alive`` | 1 on every step that does not end in a fall | 1 | 0.1 |
 | ``step_length`` | ``L²`` at each heel strike, ``L`` the new foot's distance ahead of the old stance foot clipped to [0, leg length]; summed over a walk it is ``L̄ ·`` distance, so at one speed it favours fewer, longer steps | m² | 0 |
 | ``impact`` | ``−ΔT_impact / (m g Δ)``: the kinetic energy the step's heel strikes took, per body weight and Δ | m/s | 0 |
@@ -56,6 +57,8 @@ class StepOutcome:
     target_speed_m_s: float | None = None
     #: measure name -> value, for the measures the weighted terms read
     measured: dict[str, Any] = field(default_factory=dict)
+    #: the muscles' metabolic energy over the step [J] (0 without muscles)
+    metabolic_J: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -107,6 +110,12 @@ def forward(o: StepOutcome) -> float:
 def energy(o: StepOutcome) -> float:
     """Positive actuator power plus hydraulic dissipation per body weight, negated [m/s]."""
     return -(o.positive_work_J / o.dt_s + o.hydraulic_work_J / o.dt_s) / o.weight_N
+
+
+@register("metabolic", "m/s")
+def metabolic(o: StepOutcome) -> float:
+    """The muscles' metabolic power per body weight, negated [m/s] (a muscle walker's)."""
+    return -o.metabolic_J / (o.dt_s * o.weight_N)
 
 
 @register("alive", "1", 0.1)
@@ -221,6 +230,16 @@ class Reward:
         self._terms = [(REWARD_TERMS[n], w) for n, w in self.weights.items() if w != 0.0]
         #: the measures the weighted terms read, each once, in the terms' order
         self.reads = tuple(dict.fromkeys(r for t, _w in self._terms for r in t.reads))
+
+    def weight(self, name: str) -> float:
+        """The weight of term ``name`` (0 where it is not weighted)."""
+        return next((w for t, w in self._terms if t.name == name), 0.0)
+
+    def check_model(self, model: Any) -> None:
+        """Refuse a non-zero ``metabolic`` weight on a model without muscle elements."""
+        if self.weight("metabolic") and not any(el.MUSCLE for el in model.elements):
+            raise ValueError(f"reward_weights['metabolic']: model {model.name!r} has no muscles (elements M or MD), "
+                             "so no metabolic energy; weight it on a muscle walker such as 'amputee_walker_muscle'")
 
     def check_env(self, env: Any) -> None:
         """Refuse a non-zero weight on a term that reads a measure ``env`` lacks."""

@@ -165,7 +165,9 @@ class TrunkLayout(Layout):
     :meth:`read` from the simulator's aux outputs, through the indices of a
     :class:`TrunkBody`."""
 
-    def __init__(self, body: TrunkBody) -> None:
+    def __init__(self, body: TrunkBody, extra: tuple[ObservationEntry, ...] = ()) -> None:
+        """``extra``: entries after the body's, whose values the env appends to :meth:`read`'s
+        (a muscle walker's muscles, :class:`~.excitations.MuscleReadout`)."""
         self.body = b = body
         order = [c for cs_ in b.contacts.values() for c in cs_]
         e = ObservationEntry
@@ -191,7 +193,9 @@ class TrunkLayout(Layout):
                     e("ground_slope", "rad", "the ground's slope under the hip", ("sim", "terrain"))]
         if b.target_speed:
             entries += [e("target_speed", "m/s", "the episode's commanded speed", ("commanded_speed_m_s",))]
-        self._set_entries(entries)
+        #: the number of entries :meth:`read` fills (the body's)
+        self.n_body = len(entries)
+        self._set_entries(entries + list(extra))
         j = b.joint_angle
         self._joint_raw = np.array([j[k] for k in ("hip_sound", "hip_prosthetic", "knee_sound")]
                                    + [j["ankle_sound"], j["ankle_prosthetic"]], dtype=np.intp)
@@ -206,7 +210,7 @@ class TrunkLayout(Layout):
 
     def read(self, aux: dict, t_s: float, t_heel_s: tuple[float, float], weight_N: float, com_masses_kg: np.ndarray,
              body_mass_kg: float, ground: Ground, target_speed_m_s: float | None) -> np.ndarray:
-        """The observation at time ``t_s`` [s], each foot's last heel strike at
+        """The body's entries of the observation at time ``t_s`` [s], each foot's last heel strike at
         ``t_heel_s`` [s], the ground reactions per body weight ``weight_N`` [N], the
         centre of mass's velocity from the episode's masses [kg]."""
         q, qd, raw = aux["q"], aux["qd"], aux["raw"]
@@ -215,7 +219,7 @@ class TrunkLayout(Layout):
         i, j = b.knee
         fi, fj = b.spring_nodes
         rates = raw[self._rate_raw]
-        out = np.empty(len(self.names))
+        out = np.empty(self.n_body)
         out[0], out[1] = q[b.trunk_angle_index], qd[b.trunk_angle_index]
         out[2:5] = joints[:3]
         out[5] = q[i] - q[j] - b.knee_standing_rad

@@ -40,7 +40,8 @@ def mid_swing_clearance_m(heights_m: tuple[float, ...]) -> float:
 @dataclass
 class TrunkEpisode:
     """The env's bookkeeping of one episode beside the simulator's state: the hip's
-    distance [m], the positive work of the muscles and the hydraulic dissipation [J],
+    distance [m], the positive work of the muscles, the hydraulic dissipation and the
+    muscles' metabolic energy [J],
     the heel strikes per foot and the time of each foot's last one [s], whether each
     foot was loaded at the last control step, the (previous, new) step times [s] of
     each heel strike in the last control step that ended a second measured step, each
@@ -50,6 +51,7 @@ class TrunkEpisode:
     distance: float = 0.0
     positive_work: float = 0.0
     hydraulic_work: float = 0.0
+    metabolic_energy: float = 0.0
     heel_strikes: int = 0
     t_heel: tuple[float, float] = (0.0, 0.0)
     loaded: tuple[bool, bool] = (True, True)

@@ -36,6 +36,7 @@ from .conditions import PushPoint, TrunkDraws, push_plan_dict
 from .config import AmputeeWalkTrunkConfig, checked_arguments
 from .checks import check_common, check_timing, short as _short
 from .core import EpisodeState, WalkerEnvCore
+from .excitations import EXCITATION_MODES, MuscleReadout, muscle_elements
 from .muscles import PERSON_MODES, RESIDUAL_FRACTION, TRUNK_ACTION_MODES, check_residual_fraction, standing_angles
 from .person import PersonDrive
 from .randomization import Randomization
@@ -139,7 +140,11 @@ class AmputeeWalkTrunkEnv(WalkerEnvCore):
         self.reward.check_env(self)
         self.observation = observation or ("knee_sensors" if action_mode == "damping" else "full")
         self.model = load_model(model)
+        self.reward.check_model(self.model)
         check_contact_walker(self.model)
+        if muscle_elements(self.model) and action_mode not in EXCITATION_MODES:
+            raise ValueError(f"action_mode={action_mode!r}: model {self.model.name!r} is driven by its muscles; "
+                             f"valid: {EXCITATION_MODES}")
         self.cs = compile_model(self.model, formulation)
         self.sim = Simulator(self.cs, Settings(dt=sim_dt, alpha=-0.05, **args["solver"]))
         self.sim.set_terrain(terrain if terrain is not None else Terrain.flat())
@@ -204,7 +209,9 @@ class AmputeeWalkTrunkEnv(WalkerEnvCore):
         self.hip_x_index = body.hip_xy[0]
         self.trunk_angle_index = body.trunk_angle_index
         #: the full observation's layout, and the one the policy sees
-        self.full_layout = TrunkLayout(body)
+        #: a muscle walker's muscle entries of the observation (None without muscles)
+        self.muscle_readout = MuscleReadout(m, cs) if muscle_elements(m) else None
+        self.full_layout = TrunkLayout(body, tuple(self.muscle_readout.entries) if self.muscle_readout else ())
         self.full_observation_names = self.full_layout.names
         self._knee = body.knee_sensors(m, cs) if self.observation == "knee_sensors" else None
         self.obs_layout = self.full_layout if self._knee is None else self._knee
@@ -241,8 +248,11 @@ class AmputeeWalkTrunkEnv(WalkerEnvCore):
         if self.target_speed_m_s is not None:
             v_cmd = self.draws.commanded_speed_m_s
             v_cmd = v_cmd if v_cmd is not None else float(np.mean(self.target_speed_m_s))
-        return self.full_layout.read(aux, self.sim.state.t, self.episode.t_heel, self.weight_N, self.com_masses_kg,
-                                     self.body_mass_kg, self.ground, v_cmd)
+        obs = self.full_layout.read(aux, self.sim.state.t, self.episode.t_heel, self.weight_N, self.com_masses_kg,
+                                    self.body_mass_kg, self.ground, v_cmd)
+        if self.muscle_readout is None:
+            return obs
+        return np.concatenate([obs, self.muscle_readout.read(self.sim.state.p, aux["raw"])])
 
     def is_healthy(self, aux: dict | None = None) -> tuple[bool, str | None]:
         """(healthy, why not): the fall check's (:class:`~amputee_gym.walkers.falls.FallCheck`)."""
@@ -293,6 +303,7 @@ class AmputeeWalkTrunkEnv(WalkerEnvCore):
         if self.gait is None:
             raise ValueError("gait_report() needs the gait lab's samples: make the env with gait_samples=True")
         return self.gait.report(self.episode.hydraulic_work, self.episode.distance, total_mass_kg=self.body_mass_kg,
+                                metabolic_J=self.episode.metabolic_energy,
                                 kinetics=kinetics)
 
     # ---- the step's hooks (core.WalkerEnvCore.step_jobs) --------------------------------

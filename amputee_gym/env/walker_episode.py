@@ -19,7 +19,7 @@ import numpy as np
 class Episode:
     """The env's bookkeeping of one episode, beside the simulator's state: the slope
     [rad], the time of the last heel strike [s], the hip's distance along the slope
-    [m], the positive actuator and hydraulic work [J], the counts of heel strikes and
+    [m], the positive actuator and hydraulic work and the muscles' metabolic energy [J], the counts of heel strikes and
     knee-stop engagements, and where the stance foot was last pinned [m]."""
 
     slope: float = 0.0
@@ -27,6 +27,7 @@ class Episode:
     distance: float = 0.0
     positive_work: float = 0.0
     hydraulic_work: float = 0.0
+    metabolic_energy: float = 0.0
     heel_strikes: int = 0
     knee_events: int = 0
     stance_x: float = float("nan")

@@ -63,6 +63,9 @@ class ContactGaitTracker:
         self.sampling = True
         sim.samples = StepSamples(cs, channels)
         self._work0: tuple[float, ...] = ()
+        self._metabolic0 = 0.0
+        #: whether the walker has muscles, whose metabolic energy the report books
+        self.has_muscles = any(el.MUSCLE for el in sim.model.elements)
         #: (first sample index, the parameters the samples from there on ran with)
         self._p_marks: list[tuple[int, np.ndarray]] = []
         self._kinetics = None
@@ -72,6 +75,7 @@ class ContactGaitTracker:
         self.sim.samples.clear()
         self.sim.samples.take_state(state)
         self._work0 = tuple(state.energy.positive_work)
+        self._metabolic0 = state.energy.metabolic
         self._p_marks = [(0, np.array(state.p, dtype=float))]
 
     def before_advance(self, p: np.ndarray) -> None:
@@ -148,7 +152,7 @@ class ContactGaitTracker:
         return GaitSamples(t, legs)
 
     def report(self, hydraulic_J: float, distance_m: float, total_mass_kg: float | None = None,
-               kinetics: bool = False) -> dict:
+               kinetics: bool = False, metabolic_J: float | None = None) -> dict:
         """The gait report of the record so far (:func:`~.measures.gait_report`), with the
         leg length [m], the body weight [N] and, for an amputee walker, its
         ``human_likeness`` (:mod:`.human_likeness`); ``total_mass_kg``: the body's mass
@@ -156,14 +160,18 @@ class ContactGaitTracker:
         model's); ``kinetics``: with the joints' angles, moments and powers over the gait
         cycle measured against their normative curves (``human_likeness["curves"]``,
         ``["gait_profile_score_sagittal_deg"]``: :func:`~.sheet.curve_likeness`; about 0.2 ms a
-        sample of every second solver step)."""
+        sample of every second solver step); ``metabolic_J``: a walker with muscles' metabolic
+        energy [J] over the episode (default: the ledger's since the record began)."""
         t, ch = self.sim.samples.arrays()
         cs, m = self.sim.cs, self.sim.model
         now = self.sim.state.energy.positive_work
         base = self._work0 or (0.0,) * len(now)
         work = {name: float(a - b) for name, a, b in zip(cs.work_names, now, base)}
         mass = m.total_mass if total_mass_kg is None else float(total_mass_kg)
-        en = Energetics(work, float(hydraulic_J), mass, m.gravity, float(distance_m)) \
+        if metabolic_J is None and self.has_muscles:
+            metabolic_J = self.sim.state.energy.metabolic - self._metabolic0
+        metabolic = float(metabolic_J) if self.has_muscles else None
+        en = Energetics(work, float(hydraulic_J), mass, m.gravity, float(distance_m), metabolic) \
             if math.isfinite(distance_m) else None
         rep = gait_report(self.legs(t, ch), self.gait_samples(t, ch), en)
         rep["samples"] = len(self.sim.samples)

@@ -61,13 +61,15 @@ class GaitSamples:
 @dataclass
 class Energetics:
     """The episode's positive work per actuator [J], the hydraulic dissipation [J], the
-    walker's mass [kg], gravity [m/s²] and the distance walked [m]."""
+    walker's mass [kg], gravity [m/s²], the distance walked [m] and, for a walker with
+    muscles, their metabolic energy [J] (None without muscles)."""
 
     positive_work_J: dict[str, float]
     hydraulic_J: float
     mass_kg: float
     gravity_m_s2: float
     distance_m: float
+    metabolic_J: float | None = None
 
 
 #: the share of a stance, from heel strike, in which its loading-response knee flexion
@@ -323,4 +325,10 @@ def gait_report(legs: dict[str, LegEvents], samples: GaitSamples | None = None,
         rep["cost_of_transport_mech"] = total / weight_d if e.distance_m > 1e-9 else float("nan")
         rep["hydraulic_dissipation_J"] = float(e.hydraulic_J)
         rep["hydraulic_per_weight_distance"] = e.hydraulic_J / weight_d if e.distance_m > 1e-9 else float("nan")
+        if e.metabolic_J is not None:
+            moved = e.distance_m > 1e-9
+            rep["metabolic_energy_J"] = float(e.metabolic_J)
+            rep["cost_of_transport_metabolic_J_kg_m"] = (e.metabolic_J / (e.mass_kg * e.distance_m) if moved
+                                                         else float("nan"))
+            rep["cost_of_transport_metabolic"] = e.metabolic_J / weight_d if moved else float("nan")
     return rep

@@ -187,13 +187,15 @@ class MuscleTendon(Element):
 
     def outputs(self, C: Coordinates) -> dict[str, sp.Expr]:
         """``length`` l_MTU [m], ``lengthening_speed`` [m/s], ``tendon_force`` [N] (its pull),
-        ``power`` [W] on the skeleton; and the runtime states, so that aux carries them."""
+        ``power`` [W] on the skeleton; and the runtime input and states (``excitation``,
+        ``activation``, ``fiber_length`` [m]), so that aux carries them."""
         l_mtu = self._path_length(C)
         rate = time_derivative(C, l_mtu)
         force = self._tendon_force(C, l_mtu)
         out = {"length": l_mtu, "lengthening_speed": rate, "tendon_force": force, "power": -force * rate}
         for k in ("excitation", "activation"):
             out[k] = C.param(f"{self.name}.{k}", self.activation if k == "activation" else 0.0)
+        out["fiber_length"] = C.param(f"{self.name}.fiber_length", self.optimal_fiber_length)
         return out
 
     def strokes(self) -> list[Stroke]:
