@@ -53,9 +53,9 @@ def fixed_step_rows() -> list[str]:
 
 def drop_rows() -> list[str]:
     rows = []
-    for dt in (0.002, 0.0005, 0.0001):
-        d = drop(dt)
-        rows.append(f"| {1000 * dt:g} | {d['drop']:.3f} | {d['ledger']:.4f} ({100 * d['ledger'] / d['drop']:.2f} %) | "
+    for rigid, dt in [(False, h) for h in (0.002, 0.0005, 0.0001)] + [(True, h) for h in (0.002, 0.0005, 0.0001)]:
+        d = drop(dt, rigid=rigid)
+        rows.append(f"| {'rigid' if rigid else 'compliant'} | {1000 * dt:g} | {d['drop']:.3f} | {d['ledger']:.4f} ({100 * d['ledger'] / d['drop']:.2f} %) | "
                     f"{d['skeleton']:.1e} | {d['metabolic']:.3f} |")
     return rows
 
@@ -69,8 +69,8 @@ def main() -> None:
     print("|---|---|---|---|---|---|---|")
     print("\n".join(fixed_step_rows()))
     print()
-    print("| step [ms] | drop [J] | ledger error [J] | skeleton's balance [J] | metabolic [J] |")
-    print("|---|---|---|---|---|")
+    print("| tendon | step [ms] | drop [J] | ledger error [J] | skeleton's balance [J] | metabolic [J] |")
+    print("|---|---|---|---|---|---|")
     print("\n".join(drop_rows()))
 
 

@@ -87,6 +87,33 @@ def test_path_length_is_geyer_herrs_and_the_moment_arm_its_derivative(path):
     assert -(f_with - f_without) == pytest.approx(g_with["ext.tendon_force"] * arm, rel=1e-9)
 
 
+@pytest.mark.parametrize("pennation", [0.0, 0.25])
+def test_a_rigid_tendon_pulls_with_the_units_fibre_force(pennation):
+    """rigid_tendon = 1: the element's symbolic pull at (φ, φ̇, a) against the numeric
+    unit's rigid-tendon outputs (MuscleTendonUnit with rigid_tendon=True, checked against
+    OpenSim in tests/test_muscle_opensim.py for the same rules)."""
+    sim = Simulator(model_from_dict(rig({"rigid_tendon": 1, "pennation_angle": pennation, "phi_ref1": 1.0},
+                                        angle_deg=70.0)))
+    s = sim.reset()
+    unit = sim.muscles.items[0].unit
+    assert unit.rigid_tendon
+    rng = np.random.default_rng(3)
+    for _ in range(40):
+        a, rate = rng.uniform(0.0, 1.0), rng.uniform(-40.0, 40.0)  # ṽ to ±1.5: every branch of f_V
+        p = s.p.copy()
+        p[sim.cs.param("ext.activation")] = a
+        out = outputs(sim, sim.cs.aux(s.z, np.array([rate]), p))
+        ref = unit.outputs(a, out["ext.length"], out["ext.lengthening_speed"])
+        assert out["ext.tendon_force"] == pytest.approx(ref["tendon_force"], rel=1e-9, abs=1e-9)
+
+
+def test_rigid_tendon_is_ms_and_zero_or_one():
+    with pytest.raises(ModelError, match="rigid_tendon = 0.5 must be 0"):
+        model_from_dict(rig({"rigid_tendon": 0.5}))
+    with pytest.raises(ModelError, match="an MD element's tendon is compliant"):
+        model_from_dict(rig({"type": "MD", "rigid_tendon": 1}))
+
+
 def test_a_held_shank_balances_its_weight_on_the_moment_arm():
     """Excited at 0.3, the shank settles where F ρ r = m g l_c sin φ."""
     sim = Simulator(model_from_dict(rig({"activation": 0.3, "fiber_damping": 0.1}, angle_deg=60.0)),
@@ -109,11 +136,11 @@ def test_a_held_shank_balances_its_weight_on_the_moment_arm():
     assert still == pytest.approx(r["tendon_force"], rel=1e-3)
 
 
-def drop(dt: float, kind: str = "M") -> dict[str, float]:
-    """A passive shank falling from horizontal onto the muscle: the largest ledger error
-    [J] of skeleton + tendon + parallel elasticity + fibre absorption over 1 s, the skeleton's
-    own balance error [J], and the drop's potential energy [J]."""
-    sim = Simulator(model_from_dict(rig({"type": kind})), Settings(dt=dt, alpha=0.0))
+def drop(dt: float, kind: str = "M", rigid: bool = False) -> dict[str, float]:
+    """A passive shank falling from horizontal onto the muscle (``rigid``: its tendon rigid):
+    the largest ledger error [J] of skeleton + tendon + parallel elasticity + fibre absorption
+    over 1 s, the skeleton's own balance error [J], and the drop's potential energy [J]."""
+    sim = Simulator(model_from_dict(rig({"type": kind, "rigid_tendon": int(rigid)})), Settings(dt=dt, alpha=0.0))
     s = sim.reset()
     unit = sim.muscles.items[0].unit
     c = unit.curves
@@ -149,6 +176,15 @@ def test_passive_drop_ledger_closes_at_a_fine_step_and_converges():
     assert coarse["ledger"] / fine["ledger"] == pytest.approx(20.0, rel=0.3)
     # the skeleton's own ledger (the muscle's work as an actuator's) closes at either step
     assert coarse["skeleton"] < 1e-2 and fine["skeleton"] < 1e-4
+
+
+@pytest.mark.slow
+def test_passive_drop_through_a_rigid_tendon_closes_at_the_2_ms_step():
+    """With the fibre's force a function of q and q̇ inside the implicit step, no fibre state
+    lags: the ledger closes to 1 % at 2 ms; its residue is the fibre work's one-sided sum."""
+    coarse, fine = drop(0.002, rigid=True), drop(0.0005, rigid=True)
+    assert coarse["ledger"] / coarse["drop"] < 0.01
+    assert coarse["ledger"] / fine["ledger"] == pytest.approx(4.0, rel=0.2)  # first order
 
 
 def test_state_keeps_the_muscle_and_its_metabolic_energy(tmp_path):

@@ -36,7 +36,7 @@ from typing import TYPE_CHECKING, ClassVar
 import sympy as sp
 
 from .elements import Coordinates, Element, ElementError, GeneralizedForce, Stroke, register_element, time_derivative
-from .functions import Pos
+from .functions import Clip, Pos
 
 if TYPE_CHECKING:
     from ..muscle import MuscleTendonUnit, MetabolicMuscle
@@ -58,8 +58,10 @@ class MuscleTendon(Element):
     ``pennation_angle`` [rad] at l_opt, ``fiber_damping`` [F_max per v_max], ``tau`` [s];
     the path per joint j ∈ {1, 2}: ``r1`` [m], ``rho1`` [-], ``phi_ref1``, ``phi_max1``
     [rad], ``arm1`` (0 constant, 1 cosine), ``sign1`` (±1); the metabolic model's
-    ``slow_twitch_ratio`` [-], ``specific_tension`` [Pa], ``density`` [kg/m³]; and the
-    start's ``activation`` [-]."""
+    ``slow_twitch_ratio`` [-], ``specific_tension`` [Pa], ``density`` [kg/m³]; the
+    start's ``activation`` [-]; and ``rigid_tendon`` (1: the tendon keeps its slack length,
+    so that the fibre follows the path and its force, a f_L f_V + f_PE f_V − f_BE + β ṽ of
+    Geyer & Herr's curves, is a force of q and q̇ inside the implicit step; 0: compliant)."""
 
     max_isometric_force: float = 1000.0
     optimal_fiber_length: float = 0.1
@@ -84,6 +86,7 @@ class MuscleTendon(Element):
     specific_tension: float = 0.25e6
     density: float = 1059.7
     activation: float = 0.01
+    rigid_tendon: float = 0.0
     TYPE: ClassVar[str] = "M"
     N_NODES: ClassVar[tuple[int, ...]] = (2, 4)
     PARAMS: ClassVar[dict[str, str]] = {
@@ -92,6 +95,7 @@ class MuscleTendon(Element):
         "tau": "s", "r1": "m", "rho1": "-", "phi_ref1": "rad", "phi_max1": "rad", "arm1": "0 or 1", "sign1": "+1 or -1",
         "r2": "m", "rho2": "-", "phi_ref2": "rad", "phi_max2": "rad", "arm2": "0 or 1", "sign2": "+1 or -1",
         "slow_twitch_ratio": "-", "specific_tension": "Pa", "density": "kg/m^3", "activation": "-",
+        "rigid_tendon": "0 or 1",
     }
     SIGNED_PARAMS: ClassVar[frozenset[str]] = frozenset({"phi_ref1", "phi_max1", "sign1", "phi_ref2", "phi_max2",
                                                           "sign2"})
@@ -124,6 +128,11 @@ class MuscleTendon(Element):
                     raise ElementError(f"{where}: {key} = {getattr(self, key)!r} must be {valid}")
         if not 0.0 <= self.activation <= 1.0:
             raise ElementError(f"{where}: activation = {self.activation} must lie in [0, 1]")
+        if self.rigid_tendon not in (0.0, 1.0):
+            raise ElementError(f"{where}: rigid_tendon = {self.rigid_tendon!r} must be 0 (compliant) or 1 (rigid)")
+        if self.rigid_tendon and self.CURVES != "geyer_herr_2010":
+            raise ElementError(f"{where}: rigid_tendon = 1 is the M element's (Geyer & Herr's curves); an MD "
+                               "element's tendon is compliant")
 
     def runtime_bounds(self) -> dict[str, tuple[float, float]]:
         """The file's numbers stay as they are at run time; the input and the states have
@@ -146,7 +155,8 @@ class MuscleTendon(Element):
         return MuscleTendonUnit(self.max_isometric_force, self.optimal_fiber_length, self.tendon_slack_length,
                                 max_contraction_velocity=self.max_contraction_velocity,
                                 pennation_angle_at_optimal=self.pennation_angle, fiber_damping=self.fiber_damping,
-                                curves=CURVE_SETS[self.CURVES](), activation=FirstOrderActivation(self.tau))
+                                rigid_tendon=bool(self.rigid_tendon), curves=CURVE_SETS[self.CURVES](),
+                                activation=FirstOrderActivation(self.tau))
 
     def metabolic_muscle(self) -> "MetabolicMuscle":
         from ..muscle import MetabolicMuscle
@@ -167,11 +177,38 @@ class MuscleTendon(Element):
         return length
 
     def _tendon_force(self, C: Coordinates, l_mtu: sp.Expr) -> sp.Expr:
+        if self.rigid_tendon:
+            return self._rigid_tendon_force(C, l_mtu)
         l_m = C.param(f"{self.name}.fiber_length", self.optimal_fiber_length)
         h = self.optimal_fiber_length * math.sin(self.pennation_angle)
         along = sp.sqrt(l_m ** 2 - h * h) if h > 0 else l_m
         strain = (l_mtu - along) / self.tendon_slack_length - 1
         return self.max_isometric_force * self.tendon_curve(strain)
+
+    def _rigid_tendon_force(self, C: Coordinates, l_mtu: sp.Expr) -> sp.Expr:
+        """The fibre's pull along a rigid tendon [N], ≥ 0: l_M = √((l_MTU − l_slack)² + h²),
+        v_M = l̇_MTU cos α, and Geyer & Herr's fibre force (the forms of
+        :class:`~amputee_gym.muscle.GeyerHerr2010`, at the activation held over the step)."""
+        from ..muscle import GeyerHerr2010
+        from ..muscle.curves import FAST_LENGTHENING_SLOPE
+
+        g = GeyerHerr2010()
+        l_opt, h = self.optimal_fiber_length, self.optimal_fiber_length * math.sin(self.pennation_angle)
+        along = l_mtu - self.tendon_slack_length
+        l_m = sp.sqrt(along ** 2 + h * h) if h > 0 else along
+        cos_a = along / l_m if h > 0 else sp.Integer(1)
+        v = time_derivative(C, l_mtu) * cos_a / (self.max_contraction_velocity * l_opt)
+        lm = l_m / l_opt
+        x = (lm - 1) / g.w
+        f_l = sp.exp(g.c * (Pos(x) ** 3 + Pos(-x) ** 3))
+        f_pe = (Pos(lm - 1) / g.w) ** 2
+        f_be = (Pos(1 - g.w - lm) / (0.5 * g.w)) ** 2
+        v_neg, v_mid = -Pos(-v), Clip(v, 0, 1)
+        f_v = ((1 + v_neg) / (1 - g.K * v_neg) + (g.N - 1) * (v_mid - 1) / (7.56 * g.K * v_mid + 1) + g.N - 1
+               + Pos(v - 1) / FAST_LENGTHENING_SLOPE)
+        a = C.param(f"{self.name}.activation", self.activation)
+        fiber = a * f_l * f_v + f_pe * f_v - f_be + self.fiber_damping * v
+        return self.max_isometric_force * Pos(fiber * cos_a)
 
     @staticmethod
     def tendon_curve(strain: sp.Expr) -> sp.Expr:
