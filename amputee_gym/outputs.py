@@ -16,7 +16,7 @@ from .model.model import ModelError
 
 #: what a training run writes in its folder (``train/ppo.py``, ``train/select_model.py``):
 #: the files and folders ``--overwrite`` clears and that no output may be written over
-RUN_ENTRIES = ("config.yaml", "model.zip", "vecnormalize.pkl", "learning_curve.png", "final_eval.json",
+RUN_ENTRIES = ("config.yaml", "model.zip", "vecnormalize.json", "vecnormalize.pkl", "learning_curve.png", "final_eval.json",
                "best_rollout.rrd", "eval", "best", "checkpoints", "monitor", "tensorboard", "selected")
 
 

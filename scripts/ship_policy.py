@@ -4,7 +4,7 @@
 
 Copies the run's policy (``model.zip``: the last model, ``best/best_model.zip``, or
 ``selected/model.zip`` from ``train/select_model.py``), the observation normalisation it
-was saved with (``vecnormalize.pkl``: the one beside the model where there is one, else
+was saved with (``vecnormalize.json``: the one beside the model where there is one, else
 the run's last) and its config, then writes:
 
 - ``evaluation.json``: ``train/evaluate.py``'s evaluation of it (20 episodes of 20 s);
@@ -68,7 +68,7 @@ def main(argv: list[str] | None = None) -> int:
     out = ROOT / "amputee_gym" / "policies" / args.name
     out.mkdir(parents=True, exist_ok=True)
     shutil.copy(src, out / "model.zip")
-    shutil.copy(norm, out / "vecnormalize.pkl")
+    shutil.copy(norm, out / "vecnormalize.json")
     shutil.copy(args.run / "config.yaml", out / "config.yaml")
 
     from amputee_gym.training.evaluate import evaluate_run

@@ -56,7 +56,7 @@ def test_a_wheel_carries_the_shipped_policies_and_loads_one_from_outside_the_rep
                     str(ROOT)], check=True, capture_output=True)
     (wheel,) = dist.glob("amputee_gym-*.whl")
     names = set(zipfile.ZipFile(wheel).namelist())
-    for f in ("model.zip", "vecnormalize.pkl", "config.yaml", "provenance.json", "regression.json"):
+    for f in ("model.zip", "vecnormalize.json", "config.yaml", "provenance.json", "regression.json"):
         assert f"amputee_gym/policies/trunk_damping_symmetric/{f}" in names
     site = tmp_path / "site"
     zipfile.ZipFile(wheel).extractall(site)

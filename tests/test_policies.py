@@ -19,7 +19,7 @@ POLICIES = sorted(p for p in SHIPPED_DIR.iterdir() if (p / "regression.json").ex
 def test_policies_ship_what_they_need():
     assert {p.name for p in POLICIES} >= {"damping_slope_steps", "hip_level", "trunk_damping", "trunk_person"}
     for p in POLICIES:
-        for f in ("model.zip", "vecnormalize.pkl", "config.yaml", "evaluation.json", "provenance.json"):
+        for f in ("model.zip", "vecnormalize.json", "config.yaml", "evaluation.json", "provenance.json"):
             assert (p / f).is_file(), p / f
             assert (p / f).stat().st_size < 1 << 20  # each well under 1 MB
         prov = json.loads((p / "provenance.json").read_text())

@@ -41,8 +41,8 @@ TINY = {
     "eval": {"freq_steps": 512, "episodes": 2}, "checkpoint": {"freq_steps": 512},
 }
 #: what train/ppo.py leaves in a finished run folder
-RUN_FILES = ("model.zip", "vecnormalize.pkl", "learning_curve.png", "final_eval.json", "best_rollout.rrd",
-             "eval/evaluations.npz", "config.yaml", "best/best_model.zip", "best/vecnormalize.pkl")
+RUN_FILES = ("model.zip", "vecnormalize.json", "learning_curve.png", "final_eval.json", "best_rollout.rrd",
+             "eval/evaluations.npz", "config.yaml", "best/best_model.zip", "best/vecnormalize.json")
 
 
 def _config(tmp_path, **over) -> Path:

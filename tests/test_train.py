@@ -44,7 +44,7 @@ def test_train_save_load_evaluate_smoke(tmp_path):
     out = tmp_path / "run"
     r = _train(_config(tmp_path), out, progress=True)  # the default command, progress bar included
     assert r.returncode == 0, r.stderr[-3000:]
-    for name in ("model.zip", "vecnormalize.pkl", "learning_curve.png", "final_eval.json", "best_rollout.rrd",
+    for name in ("model.zip", "vecnormalize.json", "learning_curve.png", "final_eval.json", "best_rollout.rrd",
                  "eval/evaluations.npz", "config.yaml"):
         assert (out / name).exists() and (out / name).stat().st_size > 0, name
     assert list((out / "monitor").glob("*.monitor.csv"))
@@ -262,7 +262,7 @@ def test_the_trunk_damping_config_trains_and_evaluates(tmp_path):
     chosen = json.loads((out / "selected" / "selection.json").read_text())
     assert chosen["by"] == "return"
     assert chosen["selected"] == min(chosen["candidates"], key=lambda c: (c["falls"], -c["return"]))
-    assert (out / "selected" / "model.zip").is_file() and (out / "selected" / "vecnormalize.pkl").is_file()
+    assert (out / "selected" / "model.zip").is_file() and (out / "selected" / "vecnormalize.json").is_file()
     bj = tmp_path / "battery.json"
     bt = subprocess.run([sys.executable, str(ROOT / "train" / "evaluate.py"), str(out), "--battery", "trunk_damping",
                          "--model", "selected", "--episodes", "1", "--condition", "push", "--json", str(bj)],

@@ -189,7 +189,7 @@ def test_sigint_sigterm_and_resumes_keep_the_whole_history(tmp_path):
     assert best["mean_reward"] == max(m for _, m in seen)
     assert (best["timesteps"], best["mean_reward"]) in seen
     assert _zip_timesteps(out / "best" / "best_model.zip") == best["timesteps"]
-    assert (out / "best" / "vecnormalize.pkl").exists()
+    assert (out / "best" / "vecnormalize.json").exists()
     assert best1["mean_reward"] <= best2["mean_reward"] <= best["mean_reward"]
     assert final["model"]["path"] == "best/best_model.zip" and final["model"]["timesteps"] == best["timesteps"]
 
@@ -592,7 +592,7 @@ def test_an_output_may_not_be_a_runs_own_file(tmp_path):
     (run / "best").mkdir(parents=True)
     (run / "config.yaml").write_text("name: x\n")
     (run / "model.zip").write_bytes(b"weights")
-    for name in ("model.zip", "config.yaml", "best/best_model.zip", "vecnormalize.pkl"):
+    for name in ("model.zip", "config.yaml", "best/best_model.zip", "vecnormalize.json", "vecnormalize.pkl"):
         with pytest.raises(ModelError, match="is a file of the training run"):
             check_output_file(str(run / name), "--json")
     check_output_file(str(run / "my_eval.json"), "--json")  # the user's own name: allowed
@@ -603,28 +603,96 @@ def test_an_output_may_not_be_a_runs_own_file(tmp_path):
         assert (run / "model.zip").read_bytes() == b"weights"
 
 
-def test_a_pickle_that_is_not_the_users_own_is_not_loaded(tmp_path):
-    """A policy folder's pickles run code when loaded: a file or folder that others may
-    write is refused before it is opened; the shipped policies load."""
-    from amputee_gym.training.run_folder import check_trusted
-    from amputee_gym.training.runs import load_normalization
+class _Planted:
+    """A pickle that, when loaded, writes ``marker``: what a hostile policy folder holds."""
 
-    run = tmp_path / "shared"
-    run.mkdir()
-    pkl = run / "vecnormalize.pkl"
-    pkl.write_bytes(b"not read")
-    pkl.chmod(0o666)
-    with pytest.raises(SystemExit, match="writable by others"):
-        load_normalization(pkl)
-    pkl.chmod(0o644)
-    run.chmod(0o777)
-    with pytest.raises(SystemExit, match="its folder is writable by others"):
-        check_trusted(pkl)
-    run.chmod(0o755)
-    check_trusted(pkl)  # the user's own: loaded (and then judged on its contents)
+    def __init__(self, marker: Path):
+        self.marker = marker
+
+    def __reduce__(self):
+        return exec, (f"open({str(self.marker)!r}, 'w').write('ran')",)
+
+
+def _hostile_folder(folder: Path, marker: Path) -> None:
+    """The shipped hip_level policy, its model.zip's observation space replaced by a planted
+    pickle and a planted vecnormalize.pkl beside its JSON statistics."""
+    import base64
+    import pickle
+    import shutil
+
     from amputee_gym.policies import shipped_path
 
-    check_trusted(shipped_path("trunk_person") / "vecnormalize.pkl")
+    shutil.copytree(shipped_path("hip_level"), folder)
+    payload = base64.b64encode(pickle.dumps(_Planted(marker))).decode()
+    with zipfile.ZipFile(shipped_path("hip_level") / "model.zip") as z:
+        members = {n: z.read(n) for n in z.namelist()}
+    data = json.loads(members["data"])
+    data["observation_space"][":serialized:"] = payload
+    members["data"] = json.dumps(data).encode()
+    with zipfile.ZipFile(folder / "model.zip", "w") as z:
+        for n, b in members.items():
+            z.writestr(n, b)
+    (folder / "vecnormalize.pkl").write_bytes(pickle.dumps(_Planted(marker)))
+
+
+@pytest.mark.slow
+def test_no_command_runs_code_planted_in_a_policy_folder(tmp_path):
+    """A folder whose model.zip and vecnormalize.pkl would write a marker when unpickled:
+    evaluate, policies.load, select_model and --init-from use it, and the marker never
+    appears; a folder with only the pickle is refused, naming the converter. The payload is
+    live: stable-baselines3's own PPO.load writes the marker."""
+    marker = tmp_path / "marker"
+    folder = tmp_path / "shared_policy"
+    _hostile_folder(folder, marker)
+    r = _run(EVAL_SCRIPT, folder, "--episodes", "1", "--seconds", "1")
+    assert r.returncode == 0, r.stderr[-2000:]
+    from amputee_gym import policies
+
+    pol = policies.load(folder)
+    env = pol.make_env()
+    obs, _ = env.reset(seed=0)
+    assert env.action_space.contains(pol(obs, env))
+    r = _run(ROOT / "train" / "select_model.py", folder, "--episodes", "1")
+    assert r.returncode == 0, r.stderr[-2000:]
+    cfg = yaml.safe_load((folder / "config.yaml").read_text())
+    cfg.update(total_timesteps=256, n_envs=1, ppo={**cfg["ppo"], "n_steps": 256, "batch_size": 64, "n_epochs": 1},
+               eval={"freq_steps": 10_000, "episodes": 1}, checkpoint={"freq_steps": 10_000})
+    out = tmp_path / "tuned"
+    r = _run(PPO_SCRIPT, "--config", _write(tmp_path / "c.yaml", cfg), "--out", out, "--init-from", folder,
+             "--no-progress", "--no-tensorboard")
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert not marker.exists()
+    (folder / "vecnormalize.json").unlink()
+    r = _run(EVAL_SCRIPT, folder, "--episodes", "1", "--seconds", "1")
+    assert r.returncode == 1 and "vecnormalize.pkl beside it is a pickle" in r.stderr and "policy_files" in r.stderr
+    assert TRACEBACK not in r.stderr and not marker.exists()
+    r = subprocess.run([sys.executable, "-c", "from stable_baselines3 import PPO; import sys; "
+                        "PPO.load(sys.argv[1], device='cpu')", str(folder / "model.zip")], capture_output=True)
+    assert marker.read_text() == "ran"
+
+
+def test_converting_an_older_run_refuses_a_folder_others_may_write(tmp_path):
+    """policy_files.convert_run unpickles, as the user asks, only a folder of their own."""
+    import pickle
+
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    from amputee_gym.training.policy_files import convert_run, read_statistics
+
+    run = tmp_path / "old_run"
+    run.mkdir()
+    import gymnasium as gym
+
+    vn = VecNormalize(DummyVecEnv([lambda: gym.make("Pendulum-v1")]))
+    vn.obs_rms.mean[:] = [0.1, 0.2, 0.3]
+    with open(run / "vecnormalize.pkl", "wb") as f:
+        pickle.dump(vn, f)
+    run.chmod(0o777)
+    with pytest.raises(SystemExit, match="its folder is writable by others"):
+        convert_run(run)
+    run.chmod(0o755)
+    assert convert_run(run) == [run / "vecnormalize.json"]
+    assert read_statistics(run / "vecnormalize.json").obs_mean.tolist() == [0.1, 0.2, 0.3]
 
 
 @pytest.mark.slow
@@ -639,7 +707,7 @@ def test_a_resume_without_its_statistics_or_below_its_own_steps_is_refused(tmp_p
         z.writestr("data", "{}")
     r = _run(PPO_SCRIPT, "--resume", out, "--no-progress")
     assert r.returncode == 1 and "no normalisation statistics" in r.stderr and TRACEBACK not in r.stderr
-    (out / "checkpoints" / "ppo_vecnormalize_512_steps.pkl").write_bytes(b"x")
+    (out / "checkpoints" / "ppo_vecnormalize_512_steps.json").write_bytes(b"x")
     r = _run(PPO_SCRIPT, "--resume", out, "--total-timesteps", "256", "--no-progress")
     assert r.returncode == 1 and "below the 512 timesteps" in r.stderr and TRACEBACK not in r.stderr
     assert (out / "config.yaml").read_bytes() == saved
@@ -672,7 +740,7 @@ def test_init_from_another_envs_policy_or_cut_statistics_is_refused_before_any_f
     (src / "config.yaml").write_text(yaml.safe_dump({**_cfg(), "env": {"id": "AmputeeWalkTrunk-v1"}}))
     with zipfile.ZipFile(src / "model.zip", "w") as z:
         z.writestr("data", "{}")
-    (src / "vecnormalize.pkl").write_bytes(b"\x80\x04cut")
+    (src / "vecnormalize.json").write_bytes(b'{"format": "amputee_gym VecNorm')
     out = tmp_path / "new"
     r = _run(PPO_SCRIPT, "--config", _write(tmp_path / "c.yaml", _cfg()), "--out", out, "--init-from", src,
              "--no-progress")
@@ -680,7 +748,7 @@ def test_init_from_another_envs_policy_or_cut_statistics_is_refused_before_any_f
     assert TRACEBACK not in r.stderr and not out.exists()
     (src / "config.yaml").write_text(yaml.safe_dump(_cfg()))
     r = _run(PPO_SCRIPT, "--config", tmp_path / "c.yaml", "--out", out, "--init-from", src, "--no-progress")
-    assert r.returncode == 1 and "incomplete or not VecNormalize statistics" in r.stderr
+    assert r.returncode == 1 and "not VecNormalize statistics (not JSON" in r.stderr
     assert TRACEBACK not in r.stderr and not out.exists()
 
 
@@ -689,10 +757,10 @@ def test_select_model_names_a_checkpoint_cut_short(tmp_path):
     _fake_run(run, _cfg())
     with zipfile.ZipFile(run / "model.zip", "w") as z:
         z.writestr("policy.pth", b"weights")
-    (run / "vecnormalize.pkl").write_bytes(b"x")
+    (run / "vecnormalize.json").write_bytes(b"x")
     (run / "checkpoints").mkdir()
     (run / "checkpoints" / "ppo_512_steps.zip").write_bytes(b"PK\x03\x04 cut short")
-    (run / "checkpoints" / "ppo_vecnormalize_512_steps.pkl").write_bytes(b"x")
+    (run / "checkpoints" / "ppo_vecnormalize_512_steps.json").write_bytes(b"x")
     r = _run(ROOT / "train" / "select_model.py", run, "--episodes", "1")
     assert r.returncode == 1 and "ppo_512_steps.zip: not a complete model file" in r.stderr
     assert TRACEBACK not in r.stderr

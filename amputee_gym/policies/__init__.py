@@ -9,13 +9,14 @@
     obs, reward, terminated, truncated, info = env.step(knee(obs, env))
 
 Each shipped policy is a folder of this package (``amputee_gym/policies/NAME/``): the
-PPO model (``model.zip``), its VecNormalize statistics (``vecnormalize.pkl``), the
+PPO model (``model.zip``), its VecNormalize statistics (``vecnormalize.json``), the
 training config, its evaluation, its recorded regression outcomes and the commit and
 command that trained it (``provenance.json``). ``load`` also takes a run folder of
 ``train/ppo.py``. Loading needs the ``train`` extra (stable-baselines3 and torch).
 
-A policy folder is code: its two files are pickles, and loading one runs what it holds.
-Load only the shipped policies and folders you made yourself.
+Loading runs nothing from a policy folder: the statistics are JSON, and of ``model.zip``
+only the tensors are read (``torch.load(weights_only=True)``), the network rebuilt from
+the folder's config (:mod:`amputee_gym.training.policy_files`).
 """
 
 from __future__ import annotations

@@ -95,7 +95,7 @@ from amputee_gym.training.runs import (  # noqa: F401  (the run-folder API, name
     evaluation_env_kwargs,
     gait_plots,
     horizon_steps,
-    load_model_file,
+    check_model_file,
     load_normalization,
     make_env,
     reference_config,

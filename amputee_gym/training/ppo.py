@@ -3,9 +3,9 @@
     python train/ppo.py --config CONFIG [--total-timesteps N] [--out DIR] [--overwrite]
     python train/ppo.py --resume DIR [--config CONFIG] [--total-timesteps N]
 
-Writes to ``runs/NAME/`` (or ``--out``): ``model.zip`` and ``vecnormalize.pkl``, the
+Writes to ``runs/NAME/`` (or ``--out``): ``model.zip`` and ``vecnormalize.json``, the
 monitor logs (``monitor/``), the evaluation history (``eval/evaluations.npz``), the best
-model by those evaluations (``best/``: ``best_model.zip``, its ``vecnormalize.pkl`` and
+model by those evaluations (``best/``: ``best_model.zip``, its ``vecnormalize.json`` and
 ``best.json``), checkpoints (``checkpoints/``), ``learning_curve.png``,
 ``final_eval.json``, ``tensorboard/`` (TensorBoard's log: ``tensorboard --logdir DIR``; ``--no-tensorboard`` leaves
 it out), ``best_rollout.rrd`` (a Rerun recording of the best policy's
@@ -51,6 +51,13 @@ import gymnasium as gym
 import numpy as np
 import yaml
 
+from amputee_gym.training.policy_files import (
+    STATISTICS_NAME,
+    load_parameters,
+    read_statistics,
+    save_statistics,
+    vecnormalize,
+)
 from amputee_gym.training.run_config import (
     config_differences,
     eval_env_kwargs,
@@ -62,7 +69,6 @@ from amputee_gym.training.run_folder import (
     atomic_file,
     atomic_save,
     best_so_far,
-    check_trusted,
     clear_run_dir,
     last_checkpoint,
     load_history,
@@ -310,7 +316,7 @@ def make_run_callback(out: Path, cfg: dict, venv, eval_env, stop: Stop, best_mea
             better = mean > self.best_mean
             if better:
                 best = out / "best"
-                atomic_file(best / "vecnormalize.pkl", lambda p: venv.save(str(p)))
+                atomic_file(best / STATISTICS_NAME, lambda p: save_statistics(venv, p))
                 atomic_file(best / "best_model.zip", lambda p: self.model.save(str(p)))
                 write_text_atomic(best / "best.json", json.dumps(
                     {"timesteps": t, "mean_reward": mean, "std_reward": float(np.std(rewards)),
@@ -395,7 +401,8 @@ def _prepare(args: argparse.Namespace) -> tuple[dict, Path, tuple[Path, Path | N
                              "it to resume from the one before")
         if resumed[1] is None and (cfg["normalize"].get("norm_obs") or cfg["normalize"].get("norm_reward")):
             raise SystemExit(f"--resume {out}: the checkpoint {resumed[0].name} has no normalisation statistics "
-                             f"beside it ({resumed[0].name.replace('ppo_', 'ppo_vecnormalize_').replace('.zip', '.pkl')}"
+                             f"beside it ({resumed[0].name.replace('ppo_', 'ppo_vecnormalize_').replace('.zip', '.json')}; a .pkl "
+                             f"there is an older run's: python -m amputee_gym.training.policy_files {out} converts it"
                              "); new statistics would not be the policy's: remove the checkpoint to resume from "
                              "the one before")
         t_total = args.total_timesteps if args.total_timesteps is not None else total
@@ -423,9 +430,8 @@ def _prepare(args: argparse.Namespace) -> tuple[dict, Path, tuple[Path, Path | N
             if args.overwrite and (src.resolve() == out.resolve() or out.resolve() in src.resolve().parents):
                 raise SystemExit(f"--init-from {src}: it is (or is inside) the folder --overwrite {out} would clear; "
                                  "give a run outside it")
-            missing = [n for n in ("model.zip", "vecnormalize.pkl") if not (src / n).is_file()]
-            if missing:
-                raise SystemExit(f"--init-from {src}: no {' or '.join(missing)} there; give a finished run's folder")
+            if not (src / "model.zip").is_file():
+                raise SystemExit(f"--init-from {src}: no model.zip there; give a finished run's folder")
             problem = zip_problem(src / "model.zip")
             if problem:
                 raise SystemExit(f"--init-from {src}: {src / 'model.zip'} is incomplete ({problem})")
@@ -435,9 +441,7 @@ def _prepare(args: argparse.Namespace) -> tuple[dict, Path, tuple[Path, Path | N
                 if theirs != ours:
                     raise SystemExit(f"--init-from {src}: its policy was trained on {theirs}, this config trains "
                                      f"{ours}; give a run of the same env")
-            from amputee_gym.training.runs import load_normalization
-
-            load_normalization(src / "vecnormalize.pkl")  # a file cut short: one line, before any folder is made
+            read_statistics(src / STATISTICS_NAME)  # missing or cut short: one line, before any folder is made
     if args.total_timesteps is not None:
         total = args.total_timesteps
     rollout = int(cfg["ppo"].get("n_steps", 2048)) * int(cfg["n_envs"])
@@ -517,28 +521,26 @@ def main(argv: list[str] | None = None) -> int:
         venv = build_vec_env(cfg, out, seed_offset=start_steps, start_steps=start_steps // n_envs)
         eval_env = build_vec_env(cfg, None, seed_offset=10_000 + start_steps, n_envs=1,
                                  env_kwargs=eval_env_kwargs(cfg))
+        # the model is built from the config, and a checkpoint's or a source run's tensors
+        # loaded into it: nothing of their files is unpickled (policy_files.py)
         if resumed is not None:
             zip_path, vn_path, steps = resumed
-            for f in (zip_path, vn_path):
-                if f is not None:
-                    check_trusted(f)
-            venv = VecNormalize.load(str(vn_path), venv) if vn_path else VecNormalize(venv, **norm)
-            model = PPO.load(str(zip_path), env=venv, device="cpu", seed=seed + start_steps)
+            venv = vecnormalize(venv, read_statistics(vn_path), training=True) if vn_path else VecNormalize(venv, **norm)
+            model = PPO("MlpPolicy", venv, seed=seed + start_steps, device="cpu", verbose=0, **cfg["ppo"])
+            model.num_timesteps = load_parameters(model, zip_path)
             print(f"resuming {zip_path} at {model.num_timesteps} timesteps", flush=True)
         elif args.init_from:
             src = Path(args.init_from)
-            check_trusted(src / "vecnormalize.pkl")
-            check_trusted(src / "model.zip")
-            venv = VecNormalize.load(str(src / "vecnormalize.pkl"), venv)
-            venv.training, venv.norm_reward = True, norm.get("norm_reward", True)
-            ppo = dict(cfg["ppo"])
-            ppo.pop("policy_kwargs", None)
             try:
-                model = PPO.load(str(src / "model.zip"), env=venv, device="cpu", seed=seed,
-                                 custom_objects={k: v for k, v in ppo.items() if k in ("learning_rate", "clip_range")})
-            except ValueError as e:  # another observation or action space
-                raise SystemExit(f"--init-from {src}: its policy does not fit this config's env "
-                                 f"({' '.join(str(e).split())[:160]})") from None
+                venv = vecnormalize(venv, read_statistics(src / STATISTICS_NAME), training=True)
+            except SystemExit as e:
+                raise SystemExit(f"--init-from {src}: its policy does not fit this config's env ({e})") from None
+            venv.norm_reward = norm.get("norm_reward", True)
+            model = PPO("MlpPolicy", venv, seed=seed, device="cpu", verbose=0, **cfg["ppo"])
+            try:
+                load_parameters(model, src / "model.zip")
+            except SystemExit as e:
+                raise SystemExit(f"--init-from {src}: its policy does not fit this config's env ({e})") from None
             model.num_timesteps = 0
             print(f"initialised from {src}", flush=True)
         else:
@@ -569,7 +571,7 @@ def main(argv: list[str] | None = None) -> int:
                   flush=True)
             return 130 if stop.reason == "SIGINT" else 143
         atomic_save(model, venv, out / "checkpoints", model.num_timesteps)
-        atomic_file(out / "vecnormalize.pkl", lambda p: venv.save(str(p)))
+        atomic_file(out / STATISTICS_NAME, lambda p: save_statistics(venv, p))
         atomic_file(out / "model.zip", lambda p: model.save(str(p)))
     except (EOFError, ConnectionError) as e:
         if stop.reason is None:

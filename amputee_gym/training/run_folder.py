@@ -59,7 +59,7 @@ def last_checkpoint(run_dir: Path) -> tuple[Path, Path | None, int] | None:
     for p in ck.glob("ppo_*_steps.zip"):
         m = re.search(r"^ppo_(\d+)_steps\.zip$", p.name)
         if m and (best is None or int(m.group(1)) > best[2]):
-            vn = ck / p.name.replace("ppo_", "ppo_vecnormalize_").replace(".zip", ".pkl")
+            vn = ck / p.name.replace("ppo_", "ppo_vecnormalize_").replace(".zip", ".json")
             best = (p, vn if vn.exists() else None, int(m.group(1)))
     return best
 
@@ -67,7 +67,9 @@ def last_checkpoint(run_dir: Path) -> tuple[Path, Path | None, int] | None:
 def atomic_save(model, venv, directory: Path, steps: int) -> Path:
     """Save ``ppo_<steps>_steps.zip`` and its VecNormalize statistics atomically: a
     kill during the write leaves the previous checkpoints as they were."""
-    atomic_file(directory / f"ppo_vecnormalize_{steps}_steps.pkl", lambda p: venv.save(str(p)))
+    from .policy_files import save_statistics
+
+    atomic_file(directory / f"ppo_vecnormalize_{steps}_steps.json", lambda p: save_statistics(venv, p))
     # the model last: its presence means the pair is complete
     return atomic_file(directory / f"ppo_{steps}_steps.zip", lambda p: model.save(str(p)))
 
@@ -248,27 +250,3 @@ def best_so_far(out: Path) -> float:
     except (OSError, ValueError, KeyError, TypeError):
         pass
     return max(means)
-
-
-def check_trusted(path: Path) -> None:
-    """Refuse, before it is unpickled, a file that is not the user's own: one owned by
-    another user, or that anyone may write (the file or its folder). A pickle runs code
-    when it is loaded; the shipped policies, part of the installed package, are trusted
-    as it is. Group-writable files pass (a umask of 002 makes every run so), where the
-    equation cache, which makes its own folders, refuses them."""
-    shipped = Path(__file__).resolve().parents[1] / "policies"  # amputee_gym/policies, the shipped ones
-    path = Path(path)
-    try:
-        real = path.resolve()
-        if shipped in real.parents:
-            return
-        for p, what in ((real, "file"), (real.parent, "folder")):
-            st = p.stat()
-            if st.st_uid != os.getuid():
-                raise SystemExit(f"{path}: its {what} belongs to another user; a policy or run folder holds "
-                                 "pickles, which run code when loaded: load only folders you made yourself")
-            if st.st_mode & 0o002:
-                raise SystemExit(f"{path}: its {what} is writable by others (mode {st.st_mode & 0o777:o}); a "
-                                 "pickle runs code when loaded: make it yours alone (chmod o-w) or copy the run")
-    except FileNotFoundError:
-        return  # the loader names a missing file itself

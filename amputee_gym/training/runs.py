@@ -1,11 +1,12 @@
 """A training run as a policy: its model, its normalisation, its evaluation env.
 
 A run folder (``train/ppo.py --out RUN``) holds ``config.yaml``, ``model.zip`` (and
-``best/``, ``selected/``) and ``vecnormalize.pkl``. :func:`run_policy` turns it into
+``best/``, ``selected/``) and ``vecnormalize.json``. :func:`run_policy` turns it into
 ``(env_kwargs, policy)``, the policy composed as in training (held from heel strike to
 heel strike, through the swing controller, where the config says so);
 :func:`evaluate_run` evaluates it on the fixed seeds. Files that are missing, cut short
-or not what they should be end the program with one line naming them.
+or not what they should be end the program with one line naming them. Nothing in a
+run or policy folder is unpickled (:mod:`.policy_files`).
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from amputee_gym.evaluation import evaluate, json_safe, run_episode
-from amputee_gym.training.run_folder import check_trusted
+from amputee_gym.training.policy_files import STATISTICS_NAME, Statistics, load_policy, read_statistics
 
 #: the first evaluation seed (held out: training draws its own)
 SEED0 = 1000
@@ -120,12 +121,10 @@ def gait_plots(env_kwargs: dict, policy, seed: int, directory: str | Path, max_s
 _finite = json_safe
 
 
-def load_model_file(path: Path):
-    """A PPO model from ``path``; a file that is missing, incomplete (a zip archive cut
-    short) or not a model ends the program with one line naming it."""
+def check_model_file(path: Path) -> Path:
+    """``path`` if it is a complete zip archive; a file that is missing or incomplete (an
+    archive cut short) ends the program with one line naming it."""
     import zipfile
-
-    from stable_baselines3 import PPO
 
     path = Path(path)
     if not path.is_file():
@@ -139,49 +138,32 @@ def load_model_file(path: Path):
     if damaged is not None:
         raise SystemExit(f"{path}: incomplete model file (its member {damaged} is damaged); train again, or resume "
                          "the run from a checkpoint")
-    check_trusted(path)
-    try:
-        return PPO.load(str(path), device="cpu")
-    except Exception as e:  # a complete archive that PPO cannot read: name the file, not the library's frames
-        first = (str(e).strip().splitlines() or [""])[0]
-        raise SystemExit(f"{path}: not a PPO model this stable-baselines3 can load ({type(e).__name__}: "
-                         f"{first})") from None
+    return path
 
 
-def load_normalization(path: Path):
-    """The VecNormalize statistics pickled in ``path``; a file cut short or not such a
-    pickle ends the program with one line naming it."""
-    import pickle
-
-    check_trusted(path)
-    try:
-        with open(path, "rb") as f:
-            vn = pickle.load(f)
-    except FileNotFoundError:
-        raise SystemExit(f"{path}: no such file (the run's VecNormalize statistics)") from None
-    except (EOFError, pickle.UnpicklingError, AttributeError, ImportError, ValueError, TypeError) as e:
-        raise SystemExit(f"{path}: incomplete or not VecNormalize statistics ({type(e).__name__})") from None
-    if not hasattr(getattr(vn, "obs_rms", None), "var"):
-        raise SystemExit(f"{path}: not VecNormalize statistics (no observation mean and variance)")
-    return vn
+def load_normalization(path: Path) -> Statistics:
+    """The VecNormalize statistics in ``path`` (JSON, :mod:`.policy_files`); a file cut
+    short or not such statistics ends the program with one line naming it."""
+    return read_statistics(path)
 
 
 def statistics_path(run_dir: Path, model_path: Path) -> Path:
     """The VecNormalize statistics a run's model goes with: those saved beside it
-    (best/ or selected/vecnormalize.pkl, the statistics it was evaluated with), else the
+    (best/ or selected/vecnormalize.json, the statistics it was evaluated with), else the
     run's last ones."""
-    beside = Path(model_path).parent / "vecnormalize.pkl"
-    return beside if beside.is_file() else Path(run_dir) / "vecnormalize.pkl"
+    beside = Path(model_path).parent / STATISTICS_NAME
+    return beside if beside.is_file() or beside.with_suffix(".pkl").is_file() else Path(run_dir) / STATISTICS_NAME
 
 
 def sb3_policy(run_dir: Path, model_path: Path | None = None, norm_path: Path | None = None):
-    """A policy function from a run directory's model and VecNormalize statistics:
-    ``norm_path``, else :func:`statistics_path`'s."""
-    model_path = Path(model_path or run_dir / "model.zip")
-    model = load_model_file(model_path)
-    vn = load_normalization(Path(norm_path) if norm_path is not None else statistics_path(run_dir, model_path))
-    mean, var, clip, eps = vn.obs_rms.mean, vn.obs_rms.var, vn.clip_obs, vn.epsilon
-    norm_obs = bool(getattr(vn, "norm_obs", True))
+    """A policy function from a run directory's model and VecNormalize statistics
+    (``norm_path``, else :func:`statistics_path`'s), its network rebuilt from the run's
+    config and its weights read without unpickling anything (:mod:`.policy_files`)."""
+    model_path = check_model_file(Path(model_path or run_dir / "model.zip"))
+    stats = load_normalization(Path(norm_path) if norm_path is not None else statistics_path(run_dir, model_path))
+    cfg = _read_config(Path(run_dir) / "config.yaml")
+    net = load_policy(model_path, cfg.get("ppo") or {}, stats.obs_mean.shape[0])
+    mean, var, clip, eps, norm_obs = stats.obs_mean, stats.obs_var, stats.clip_obs, stats.epsilon, stats.norm_obs
 
     def policy(obs, env):
         if np.shape(obs) != np.shape(mean):
@@ -189,7 +171,7 @@ def sb3_policy(run_dir: Path, model_path: Path | None = None, norm_path: Path | 
                              f"{np.shape(obs)[0]}; evaluate it in the env it was trained in (its observation, "
                              "target speed and sensing)")
         o = np.clip((obs - mean) / np.sqrt(var + eps), -clip, clip) if norm_obs else obs
-        a, _ = model.predict(o.astype(np.float32), deterministic=True)
+        a, _ = net.predict(o.astype(np.float32), deterministic=True)
         return np.asarray(a, dtype=np.float32)
 
     return policy

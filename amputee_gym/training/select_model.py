@@ -13,7 +13,7 @@ from the batteries' and from a fresh run's training-time evaluations), and keeps
 falls, then the longest mean distance [m] (or, with ``--by return``, the highest mean
 return of the run's own reward: for a task that tracks a commanded speed, where the
 farthest is not the best), in ``RUN_DIR/selected/``: ``model.zip``,
-``vecnormalize.pkl`` and ``selection.json`` (every candidate's falls, distance and return, and the
+``vecnormalize.json`` and ``selection.json`` (every candidate's falls, distance and return, and the
 tie-breaker used).
 ``train/evaluate.py RUN_DIR --model selected`` then judges it on seeds it was not chosen on.
 """
@@ -47,14 +47,14 @@ def candidates(run: Path) -> list[tuple[str, Path, Path]]:
     out = []
     for p in (run / "checkpoints").glob("ppo_*_steps.zip"):
         m = re.fullmatch(r"ppo_(\d+)_steps\.zip", p.name)
-        vn = run / "checkpoints" / f"ppo_vecnormalize_{m.group(1)}_steps.pkl" if m else None
+        vn = run / "checkpoints" / f"ppo_vecnormalize_{m.group(1)}_steps.json" if m else None
         if m and vn.is_file():
             out.append((int(m.group(1)), p, vn))
     out.sort()
     last = _weights(run / "model.zip")
     # the checkpoint saved at the run's end holds the last model's weights: judged once
     rows = [(f"checkpoint {steps}", p, vn) for steps, p, vn in out if _weights(p) != last]
-    return rows + [("last", run / "model.zip", run / "vecnormalize.pkl")]
+    return rows + [("last", run / "model.zip", run / "vecnormalize.json")]
 
 
 def _weights(model: Path) -> bytes:
@@ -103,7 +103,7 @@ def select(run: Path, episodes: int, seed: int, by: str = "distance") -> dict:
     tmp = run / f".tmp_{os.getpid()}_selected"
     shutil.rmtree(tmp, ignore_errors=True)
     tmp.mkdir()
-    shutil.copyfile(norm, tmp / "vecnormalize.pkl")
+    shutil.copyfile(norm, tmp / "vecnormalize.json")
     shutil.copyfile(model, tmp / "model.zip")
     write_text_atomic(tmp / "selection.json", json.dumps(json_safe(
         {"selected": row, "seeds": [seeds[0], seeds[-1]], "by": by, "horizon_s": 20.0, "candidates": rows}),

@@ -13,7 +13,6 @@ that end with the hip below 0.9 leg lengths, 0.773 m: the fall itself); with --t
 from __future__ import annotations
 
 import argparse
-import pickle
 from collections import Counter
 from pathlib import Path
 
@@ -25,25 +24,24 @@ from amputee_gym.training.run_config import eval_env_kwargs, load_config
 
 
 def load(run: Path, which: str):
-    from stable_baselines3 import PPO
+    from amputee_gym.training.policy_files import load_policy, read_statistics
+    from amputee_gym.training.run_config import read_config
 
     if which == "best":
-        zp, vp = run / "best/best_model.zip", run / "best/vecnormalize.pkl"
+        zp, vp = run / "best/best_model.zip", run / "best/vecnormalize.json"
     elif which == "last":
-        zp, vp = run / "model.zip", run / "vecnormalize.pkl"
+        zp, vp = run / "model.zip", run / "vecnormalize.json"
     else:
         zp = Path(which)
-        vp = zp.with_name(zp.name.replace("ppo_", "ppo_vecnormalize_").replace(".zip", ".pkl"))
-    model = PPO.load(str(zp), device="cpu")
-    with open(vp, "rb") as f:
-        vn = pickle.load(f)
-    return model, vn
+        vp = zp.with_name(zp.name.replace("ppo_", "ppo_vecnormalize_").replace(".zip", ".json"))
+    vn = read_statistics(vp)
+    return load_policy(zp, read_config(run / "config.yaml")["ppo"], vn.obs_mean.shape[0]), vn
 
 
 def norm(vn, obs):
     if vn is None or not vn.norm_obs:
         return obs
-    return np.clip((obs - vn.obs_rms.mean) / np.sqrt(vn.obs_rms.var + vn.epsilon), -vn.clip_obs, vn.clip_obs)
+    return np.clip((obs - vn.obs_mean) / np.sqrt(vn.obs_var + vn.epsilon), -vn.clip_obs, vn.clip_obs)
 
 
 def main():
