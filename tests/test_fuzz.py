@@ -255,3 +255,82 @@ def test_cli_runs_exit_0_1_or_2_without_a_traceback(command, options, fuzz_dir, 
         if leftover.is_file():
             leftover.unlink()
 
+
+
+# ======================================================================================
+# (d) battery files and --set values: mutated, then read as the commands read them
+# ======================================================================================
+_BATTERY = yaml.safe_load((ROOT / "configs" / "battery" / "trunk_damping.yaml").read_text())
+_odd = st.one_of(st.none(), st.booleans(), st.integers(-10 ** 12, 10 ** 12), st.floats(allow_nan=True),
+                 st.text(max_size=12), st.lists(st.floats(allow_nan=True), max_size=3),
+                 st.dictionaries(st.text(max_size=6), st.integers(), max_size=2),
+                 st.sampled_from(["../x", "/dev/zero", "1e308", "inf", "nan", [], {}, [[[]]], {"a": {"b": {}}}]))
+
+
+def _paths(tree: Any, prefix: tuple = ()) -> list[tuple]:
+    out = [prefix]
+    if isinstance(tree, dict):
+        for k, v in tree.items():
+            out += _paths(v, prefix + (k,))
+    elif isinstance(tree, list):
+        for i, v in enumerate(tree):
+            out += _paths(v, prefix + (i,))
+    return out
+
+
+_BATTERY_PATHS = _paths(_BATTERY)[1:]
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow,
+                                                                   HealthCheck.function_scoped_fixture])
+@given(edits=st.lists(st.tuples(st.sampled_from(_BATTERY_PATHS), _odd), min_size=1, max_size=3))
+def test_a_mutated_battery_loads_or_is_refused_in_one_line(edits, monkeypatch, tmp_path_factory):
+    """Documented outcome: load_battery returns a Battery or raises ValueError with one line
+    naming the battery's file; nothing else escapes, before any episode."""
+    from amputee_gym import battery
+
+    tree = copy.deepcopy(_BATTERY)
+    for path, value in edits:
+        node = tree
+        try:
+            for k in path[:-1]:
+                node = node[k]
+            node[path[-1]] = value
+        except (KeyError, IndexError, TypeError):
+            continue
+    folder = tmp_path_factory.mktemp("batteries")
+    (folder / "fuzzed.yaml").write_text(yaml.safe_dump({**tree, "name": "fuzzed"} if isinstance(tree, dict) else tree))
+    monkeypatch.setattr(battery, "BATTERY_DIR", folder)
+    try:
+        b = battery.load_battery("fuzzed")
+    except ValueError as e:
+        msg = str(e)
+        assert "fuzzed.yaml" in msg and "\n" not in msg.strip(), msg
+        return
+    assert b.conditions and 1 <= b.episodes <= 1000
+
+
+_set_text = st.one_of(
+    st.text(alphabet=st.characters(codec="utf-8"), max_size=40),
+    st.builds(lambda k, v: f"{k}={v}", st.sampled_from(["ppo.learning_rate", "env.slope_deg", "env.reward_weights.forward",
+                                                       "ppo.policy_kwargs.net_arch", "n_envs", "env.terrain", "x",
+                                                       "env.target_speed_m_s", "eval.episodes", ""]),
+              st.text(alphabet="[]{},:.-+e0123456789 'ab&*!|>\n", max_size=40)),
+)
+
+
+@settings(max_examples=300, deadline=None)
+@given(item=_set_text)
+def test_a_set_value_parses_or_is_refused_in_one_line(item):
+    """Documented outcome: sweep.parse_set returns (key, values or range) or ends with one
+    line (SystemExit) naming the --set item; nothing else escapes (no RecursionError,
+    MemoryError or hang: the model loader's YAML limits hold)."""
+    from amputee_gym.training.sweep import parse_set
+
+    try:
+        key, spec = parse_set(item)
+    except SystemExit as e:
+        msg = str(e)
+        assert msg.startswith("--set ") and "\n" not in msg.strip(), msg
+        return
+    assert key and ("values" in spec and spec["values"] or "range" in spec)
