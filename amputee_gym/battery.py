@@ -172,6 +172,13 @@ def load_battery(name: str) -> Battery:
         if float(sec) < float(kw.get("control_dt", 0.02)):
             raise ValueError(f"{where}: seconds = {sec:g} is shorter than {cname}'s control step "
                              f"({kw.get('control_dt', 0.02)} s)")
+        if kw.get("push") is not None:
+            from .env.conditions import check_push
+
+            late = check_push(kw["push"])["start_range_s"][0]
+            if late >= float(sec):
+                raise ValueError(f"{where}: {cname}.push: start_range_s begins at {late:g} s, at or after the "
+                                 f"episode's end ({sec:g} s): no episode would be pushed; start it before {sec:g} s")
     return battery
 
 

@@ -267,18 +267,7 @@ _odd = st.one_of(st.none(), st.booleans(), st.integers(-10 ** 12, 10 ** 12), st.
                  st.sampled_from(["../x", "/dev/zero", "1e308", "inf", "nan", [], {}, [[[]]], {"a": {"b": {}}}]))
 
 
-def _paths(tree: Any, prefix: tuple = ()) -> list[tuple]:
-    out = [prefix]
-    if isinstance(tree, dict):
-        for k, v in tree.items():
-            out += _paths(v, prefix + (k,))
-    elif isinstance(tree, list):
-        for i, v in enumerate(tree):
-            out += _paths(v, prefix + (i,))
-    return out
-
-
-_BATTERY_PATHS = _paths(_BATTERY)[1:]
+_BATTERY_PATHS = _paths(_BATTERY)
 
 
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow,

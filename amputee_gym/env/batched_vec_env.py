@@ -166,6 +166,14 @@ class _Batching:
     (gymnasium's StickyAction) advances once per step, as with DummyVecEnv."""
 
     def _setup_batching(self, envs: list[gym.Env], threads: int) -> None:
+        # one buffer holds every env's observation and one array their actions: the spaces'
+        # shapes must agree (a wrapper may widen an action's bounds, as ClipAction does)
+        spaces = [(e.observation_space, e.action_space.shape) for e in envs]
+        for i, (obs, act) in enumerate(spaces[1:], 1):
+            if obs != spaces[0][0] or act != spaces[0][1]:
+                raise ValueError(f"env {i} ({type(envs[i].unwrapped).__name__}) has observation space {obs} and actions "
+                                 f"of shape {act}; env 0 ({type(envs[0].unwrapped).__name__}) has {spaces[0][0]} and "
+                                 f"{spaces[0][1]}: the envs of one vector env must share their spaces")
         allowed = _pass_through_wrappers()
         self._actions_through = [_action_chain(e, allowed, i) for i, e in enumerate(envs)]
         self._raw: list[Any] = [e.unwrapped for e in envs]

@@ -113,6 +113,11 @@ class TerrainDraw:
             raise ValueError(f"{where}: x_m must start at least 0.1 m past flat_until_m (the level start)")
         if fields["flat_until_m"][1] + 1.0 > fields["length_m"][0]:
             raise ValueError(f"{where}: length_m must exceed flat_until_m by at least 1 m")
+        try:  # the largest walkway the ranges allow, built once: a reset must not be what finds it too large
+            TERRAIN_KINDS[kind].make(lambda k: fields[k][1], np.random.default_rng(0), fields["flat_until_m"][0],
+                                     fields["length_m"][1])
+        except ValueError as e:
+            raise ValueError(f"{where}: at the largest of its ranges the walkway cannot be built ({e})") from None
         return cls(kind, fields)
 
     @property

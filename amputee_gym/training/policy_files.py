@@ -167,7 +167,7 @@ def load_policy(path: Path, ppo_cfg: dict[str, Any], obs_dim: int):
 
     try:
         state = model_tensors(path)["policy"]
-    except (KeyError, zipfile.BadZipFile, RuntimeError, ValueError, OSError) as e:
+    except Exception as e:  # noqa: BLE001 - a zip, a member or tensors that are not what they should be
         raise SystemExit(f"{path}: no policy weights this loader can read ({type(e).__name__}: "
                          f"{(str(e).splitlines() or [''])[0][:160]})") from None
     n_act = int(state["action_net.weight"].shape[0]) if "action_net.weight" in state else 0
@@ -191,7 +191,7 @@ def load_parameters(model, path: Path) -> int:
     optimizer's state included, without unpickling; return its ``num_timesteps``."""
     try:
         model.set_parameters(str(path), exact_match=True, device="cpu")
-    except (ValueError, RuntimeError) as e:
+    except Exception as e:  # noqa: BLE001 - weights of another shape, or a file that is not SB3's
         raise SystemExit(f"{path}: its weights do not fit this config's policy "
                          f"({' '.join(str(e).split())[:200]})") from None
     numbers = model_numbers(path)

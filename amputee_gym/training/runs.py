@@ -50,12 +50,19 @@ def _read_config(path: str | Path) -> dict:
 def evaluation_env_kwargs(config: str | Path | None, action_mode: str | None = None) -> dict:
     """The env arguments a run or baseline is evaluated with: the config's env with its
     eval_env replacements (default config: hip_level's), and ``action_mode`` if given."""
-    cfg = _read_config(config or reference_config("hip_level"))
+    from amputee_gym.env.config import check_env_arguments
+
+    path = config or reference_config("hip_level")
+    cfg = _read_config(path)
     kw = {**(cfg.get("env") or {}), **(cfg.get("eval_env") or {})}  # evaluation replacements, as train/ppo.py
     if "damping_bounds" in kw:
         kw["damping_bounds"] = tuple(kw["damping_bounds"])
     if action_mode:
         kw["action_mode"] = action_mode
+    try:  # a run's config edited by hand, or another version's: one line naming the argument
+        check_env_arguments(kw, where=f"{path}: env")
+    except ValueError as e:
+        raise SystemExit(str(e)) from None
     return kw
 
 
