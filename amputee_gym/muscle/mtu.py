@@ -274,26 +274,12 @@ class MuscleTendonUnit:
         g0 = g(start)
         if g0 == 0.0:
             return a1, start
-        step = max(abs(g0), 1e-6 * self.optimal_fiber_length)
-        lo = hi = start
-        g_lo = g_hi = g0
-        for _ in range(60):
-            if g0 > 0.0:
-                lo = max(lo - step, floor)
-                g_lo = g(lo)
-                if g_lo <= 0.0 or lo == floor:
-                    break
-            else:
-                hi = min(hi + step, ceiling)
-                g_hi = g(hi)
-                if g_hi >= 0.0 or hi == ceiling:
-                    break
-            step *= 2.0
+        lo, hi, g_lo, g_hi = _grow_bracket(g, start, g0, max(abs(g0), 1e-6 * self.optimal_fiber_length), floor,
+                                           ceiling)
         if g_lo * g_hi > 0.0:
             raise ValueError(f"MuscleTendonUnit.step: no fibre length in [{lo:.6g}, {hi:.6g}] m balances the "
                              f"tendon (l_MTU = {l_mtu:.6g} m, a = {a1:.4g})")
         return a1, brentq(g, lo, hi, xtol=1e-14 * self.optimal_fiber_length, rtol=1e-14)
-
 
     def _backward_euler_fiber(self, a: float, l_m: float, l_mtu: float, h: float, floor: float,
                               ceiling: float) -> float:
@@ -322,26 +308,34 @@ class MuscleTendonUnit:
         r0 = residual(min(max(0.0, lo_v), hi_v))
         if r0 == 0.0:
             return min(max(l_m, floor), ceiling)
-        lo = hi = min(max(0.0, lo_v), hi_v)
-        r_lo = r_hi = r0
-        step = 0.05
-        for _ in range(60):
-            if r0 > 0.0:
-                lo = max(lo - step, lo_v)
-                r_lo = residual(lo)
-                if r_lo <= 0.0 or lo == lo_v:
-                    break
-            else:
-                hi = min(hi + step, hi_v)
-                r_hi = residual(hi)
-                if r_hi >= 0.0 or hi == hi_v:
-                    break
-            step *= 2.0
+        lo, hi, r_lo, r_hi = _grow_bracket(residual, min(max(0.0, lo_v), hi_v), r0, 0.05, lo_v, hi_v)
         if r_lo * r_hi > 0.0:
             raise ValueError(f"MuscleTendonUnit.step: no fibre length in [{l_m + v_scale * lo:.6g}, "
                              f"{l_m + v_scale * hi:.6g}] m balances the tendon (l_MTU = {l_mtu:.6g} m, a = {a:.4g})")
         v = brentq(residual, lo, hi, xtol=1e-14, rtol=1e-14)
         return l_m + v_scale * v
+
+
+def _grow_bracket(f: Callable[[float], float], start: float, f0: float, step: float, floor: float,
+                  ceiling: float) -> tuple[float, float, float, float]:
+    """(lo, hi, f(lo), f(hi)) about a root of ``f``, increasing, from ``start`` where it is
+    ``f0``: the step doubled, toward lower values if f0 > 0 else higher, within [floor,
+    ceiling]; at most 60 doublings (a bracket without a sign change is the caller's to name)."""
+    lo = hi = start
+    f_lo = f_hi = f0
+    for _ in range(60):
+        if f0 > 0.0:
+            lo = max(lo - step, floor)
+            f_lo = f(lo)
+            if f_lo <= 0.0 or lo == floor:
+                break
+        else:
+            hi = min(hi + step, ceiling)
+            f_hi = f(hi)
+            if f_hi >= 0.0 or hi == ceiling:
+                break
+        step *= 2.0
+    return lo, hi, f_lo, f_hi
 
 
 def simulate(mtu: MuscleTendonUnit, excitation: Callable[[float], float], length: Callable[[float], float],
