@@ -211,3 +211,32 @@ def test_the_converter_names_a_folder_it_cannot_convert(setup, fragment, tmp_pat
 
     with pytest.raises(SystemExit, match=fragment):
         convert_run(setup(tmp_path / "run"))
+
+
+# ---- (5) a run's evaluation history ---------------------------------------------------------
+@pytest.mark.parametrize("content, fragment", [
+    (b"PK\x03\x04 cut short", "not an evaluation history of train/ppo.py (BadZipFile"),
+    (b"not a zip at all", "not an evaluation history of train/ppo.py"),
+])
+def test_a_corrupt_evaluation_history_is_named_before_a_resume_uses_it(content, fragment, tmp_path):
+    from amputee_gym.training.run_folder import load_history
+
+    path = tmp_path / "evaluations.npz"
+    path.write_bytes(content)
+    with pytest.raises(SystemExit, match="move it aside") as e:
+        load_history(path)
+    assert fragment in str(e.value)
+
+
+def test_an_evaluation_history_of_mismatched_lengths_or_pickles_is_refused(tmp_path):
+    import numpy as np
+
+    from amputee_gym.training.run_folder import load_history
+
+    path = tmp_path / "evaluations.npz"
+    np.savez(path, timesteps=np.array([1, 2]), results=np.zeros((1, 3)), ep_lengths=np.zeros((2, 3), dtype=int))
+    with pytest.raises(SystemExit, match="differ in number"):
+        load_history(path)
+    np.savez(path, timesteps=np.array([1]), results=np.array([[object()]], dtype=object), ep_lengths=np.ones((1, 1)))
+    with pytest.raises(SystemExit, match="ValueError: Object arrays cannot be loaded when allow_pickle=False"):
+        load_history(path)

@@ -145,9 +145,18 @@ def load_history(path: Path) -> dict[str, list]:
     evaluation's episode returns) and ep_lengths; empty where there is none."""
     if not Path(path).exists():
         return {"timesteps": [], "results": [], "ep_lengths": []}
-    with np.load(path) as d:
-        return {"timesteps": [int(t) for t in d["timesteps"]], "results": [list(map(float, r)) for r in d["results"]],
-                "ep_lengths": [list(map(int, n)) for n in d["ep_lengths"]]}
+    try:  # np.load refuses pickled arrays (allow_pickle is False)
+        with np.load(path) as d:
+            h = {"timesteps": [int(t) for t in d["timesteps"]],
+                 "results": [list(map(float, r)) for r in d["results"]],
+                 "ep_lengths": [list(map(int, n)) for n in d["ep_lengths"]]}
+    except Exception as e:  # noqa: BLE001 - a file cut short, another layout, a pickle
+        raise SystemExit(f"{path}: not an evaluation history of train/ppo.py ({type(e).__name__}: "
+                         f"{(str(e).splitlines() or [''])[0][:120]}); move it aside to resume with a new one") from None
+    if not len(h["timesteps"]) == len(h["results"]) == len(h["ep_lengths"]):
+        raise SystemExit(f"{path}: not an evaluation history of train/ppo.py (its timesteps, results and episode "
+                         "lengths differ in number); move it aside to resume with a new one")
+    return h
 
 
 def save_history(path: Path, history: dict[str, list]) -> None:
