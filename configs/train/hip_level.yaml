@@ -2,8 +2,10 @@
 # energy and falls within ~2.5 s). PPO settings after rl-zoo3's BipedalWalker/Walker2d.
 # Training episodes end when the hip falls below 0.9 leg lengths (0.773 m): a fall's own
 # forward and alive pay otherwise makes a lunge-and-fall the best return PPO finds early,
-# and 4 seeds of 5 settled in it (docs/results.md §16). Evaluation keeps the env's fall
-# height of 0.6 leg lengths.
+# and 4 seeds of 5 settled in it (docs/results.md §16). Every training action carries
+# Gaussian noise of 0.1 (6 N·m of hip torque): trained without it, the gaits fell in 46 %
+# of episodes under that noise (docs/results.md §12). Evaluation keeps the env's fall
+# height of 0.6 leg lengths and no noise.
 name: hip_level
 env:
   model: amputee_walker
@@ -14,7 +16,8 @@ env:
   max_hip_torque: 60.0
   reset_noise_scale: 0.002
   fall_height: 0.9
-eval_env: {fall_height: 0.6}
+  action_noise: 0.1
+eval_env: {fall_height: 0.6, action_noise: 0.0}
 max_episode_steps: 1000
 n_envs: 2
 seed: 0

@@ -4,6 +4,7 @@
 base: ../../configs/train/hip_level.yaml
 name: hip_level_faster
 env:
-  fall_height: 0.6  # the fall height hip_level trained with before §16's cure
+  fall_height: 0.6  # hip_level's fall height and action noise before §12's cures
+  action_noise: 0.0
   reward_weights: {forward: 6.0, energy: 0.5, alive: 0.5}
 total_timesteps: 300000

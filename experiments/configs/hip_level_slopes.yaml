@@ -6,7 +6,8 @@
 base: ../../configs/train/hip_level.yaml
 name: hip_level_slopes
 env:
-  fall_height: 0.6  # the fall height hip_level trained with before §16's cure
+  fall_height: 0.6  # hip_level's fall height and action noise before §12's cures
+  action_noise: 0.0
   slope_deg: [0.0, 2.5]
   reward_weights: {forward: 3.0, energy: 1.0, alive: 0.5}
 eval_env: {slope_deg: 0.0}

@@ -5,4 +5,4 @@ seed: 5
 total_timesteps: 100000
 eval: {freq_steps: 10000, episodes: 3}
 checkpoint: {freq_steps: 50000}
-env: {fall_height: 0.6}  # the fall height hip_level trained with before §16's cure
+env: {fall_height: 0.6, action_noise: 0.0}  # hip_level's fall height and action noise before §12's cures

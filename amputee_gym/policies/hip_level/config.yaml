@@ -4,6 +4,7 @@ controller: null
 decision: control
 env:
   action_mode: hip
+  action_noise: 0.1
   control_dt: 0.02
   fall_height: 0.9
   max_hip_torque: 60.0
@@ -19,15 +20,11 @@ eval:
   episodes: 5
   freq_steps: 25000
 eval_env:
+  action_noise: 0.0
   fall_height: 0.6
-  reward_weights:
-    alive: 0.5
-    energy: 1.0
-    forward: 1.0
-  slope_deg: 0.0
 max_episode_steps: 1000
 n_envs: 2
-name: p0_seed0
+name: p0_seed2
 normalize:
   clip_obs: 10.0
   gamma: 0.99
@@ -50,5 +47,5 @@ ppo:
     - 64
     - 64
   vf_coef: 0.5
-seed: 0
+seed: 2
 total_timesteps: 1000000
