@@ -764,3 +764,26 @@ def test_select_model_names_a_checkpoint_cut_short(tmp_path):
     r = _run(ROOT / "train" / "select_model.py", run, "--episodes", "1")
     assert r.returncode == 1 and "ppo_512_steps.zip: not a complete model file" in r.stderr
     assert TRACEBACK not in r.stderr
+
+
+@pytest.mark.slow
+def test_a_finished_run_without_its_final_evaluation_resumes_into_it(tmp_path):
+    """A run trains whole rollouts, so it ends up to one rollout past its total; resumed at
+    that total (as a sweep resumes a trial whose final evaluation failed), it trains no more
+    and writes its final evaluation."""
+    out = tmp_path / "run"
+    cfg = _cfg(total_timesteps=300)  # 2 rollouts of 256: it trains 512
+    r = _run(PPO_SCRIPT, "--config", _write(tmp_path / "c.yaml", cfg), "--out", out, "--no-progress",
+             "--no-tensorboard")
+    assert r.returncode == 0, r.stderr[-2000:]
+
+    def weights() -> bytes:
+        with zipfile.ZipFile(out / "model.zip") as z:
+            return z.read("policy.pth")
+
+    before = weights()
+    (out / "final_eval.json").unlink()
+    r = _run(PPO_SCRIPT, "--resume", out, "--no-progress", "--no-tensorboard")
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert "nothing to train" in r.stdout and (out / "final_eval.json").is_file()
+    assert weights() == before  # no step trained

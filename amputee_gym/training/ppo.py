@@ -406,7 +406,10 @@ def _prepare(args: argparse.Namespace) -> tuple[dict, Path, tuple[Path, Path | N
                              "); new statistics would not be the policy's: remove the checkpoint to resume from "
                              "the one before")
         t_total = args.total_timesteps if args.total_timesteps is not None else total
-        if t_total < resumed[2]:
+        # a run trains whole rollouts, so it ends up to one rollout past its total: a resume at
+        # that total has nothing left to train and goes on to the final evaluation
+        rollout = int(cfg["ppo"].get("n_steps", 2048)) * int(cfg["n_envs"])
+        if -(-int(t_total) // rollout) * rollout < resumed[2]:
             raise SystemExit(f"--resume {out}: --total-timesteps {t_total} is below the {resumed[2]} timesteps the run "
                              "has already trained; give at least that many")
     else:
