@@ -240,3 +240,15 @@ def test_an_evaluation_history_of_mismatched_lengths_or_pickles_is_refused(tmp_p
     np.savez(path, timesteps=np.array([1]), results=np.array([[object()]], dtype=object), ep_lengths=np.ones((1, 1)))
     with pytest.raises(SystemExit, match="ValueError: Object arrays cannot be loaded when allow_pickle=False"):
         load_history(path)
+
+
+@pytest.mark.parametrize("sensing, fragment", [
+    ({"noise_std": 1e308}, "noise_std must be a number in [0, 1000]"),
+    ({"noise_std": {"hip_height": 1e5}}, "noise_std['hip_height'] must be a number in [0, 1000]"),
+])
+def test_a_sensing_noise_past_any_entrys_range_is_refused(sensing, fragment):
+    from amputee_gym.env.trunk_walk import AmputeeWalkTrunkEnv
+
+    with pytest.raises(ValueError) as e:
+        AmputeeWalkTrunkEnv(action_mode="damping", sensing=sensing)
+    assert fragment in str(e.value)

@@ -103,6 +103,11 @@ class KneeSensors(Layout):
                          q[self._i_theta], qd[self._i_theta], sx * ux + sy * uy, sx * nx + sy * ny])
 
 
+#: the largest noise std, in each entry's unit: well past any entry's range (a contact
+#: force per body weight, an angle, a speed), short of turning the observation into noise's
+MAX_NOISE_STD = 1e3
+
+
 class Sensing:
     """Noise and latency on the observation: :meth:`reset` with the episode's first
     observation and generator, then :meth:`observe` each step's true observation."""
@@ -127,14 +132,15 @@ class Sensing:
                 raise ValueError(f"{where}: noise_std names {bad}, which are not observation entries; entries: "
                                  f"{list(names)}")
             for n, v in std.items():
-                if not (is_number(v) and v >= 0):
-                    raise ValueError(f"{where}: noise_std[{n!r}] must be a number >= 0 (the entry's unit)")
+                if not (is_number(v) and 0 <= v <= MAX_NOISE_STD):
+                    raise ValueError(f"{where}: noise_std[{n!r}] must be a number in [0, {MAX_NOISE_STD:g}] (the "
+                                     "entry's unit)")
                 sigma[names.index(n)] = float(v)
-        elif is_number(std) and std >= 0:
+        elif is_number(std) and 0 <= std <= MAX_NOISE_STD:
             sigma[:] = float(std)
         else:
-            raise ValueError(f"{where}: noise_std must be a number >= 0, or a mapping of observation entries to "
-                             "numbers >= 0")
+            raise ValueError(f"{where}: noise_std must be a number in [0, {MAX_NOISE_STD:g}], or a mapping of "
+                             f"observation entries to such numbers (each entry's unit)")
         self.latency_steps = int(k)
         self.noise_std = sigma
         self._buf: deque[np.ndarray] = deque(maxlen=self.latency_steps + 1)
