@@ -252,3 +252,47 @@ def test_a_sensing_noise_past_any_entrys_range_is_refused(sensing, fragment):
     with pytest.raises(ValueError) as e:
         AmputeeWalkTrunkEnv(action_mode="damping", sensing=sensing)
     assert fragment in str(e.value)
+
+
+# ---- (6) the evaluation command's arguments: refused before any episode ---------------------
+EVALUATE_ROWS = [
+    (["hip_level", "--episodes", "0"], "--episodes 0: give a number of episodes in [1, 10000]"),
+    (["hip_level", "--episodes", "-3"], "--episodes -3: give a number of episodes in [1, 10000]"),
+    (["hip_level", "--episodes", "x"], "argument --episodes: invalid int value: 'x'"),
+    (["hip_level", "--seconds", "0"], "--seconds 0: give a horizon in [0.02, 3600] s"),
+    (["hip_level", "--seconds", "nan"], "--seconds nan: give a horizon in [0.02, 3600] s"),
+    (["hip_level", "--seconds", "inf"], "--seconds inf: give a horizon in [0.02, 3600] s"),
+    (["hip_level", "--action-noise", "-1"], "--action-noise -1.0: give a finite standard deviation >= 0"),
+    (["hip_level", "--action-noise", "nan"], "--action-noise nan: give a finite standard deviation >= 0"),
+    (["hip_level", "--start-noise", "-0.1"], "--start-noise -0.1: give a noise scale in [0, 0.5] rad, rad/s"),
+    (["hip_level", "--start-noise", "9"], "--start-noise 9.0: give a noise scale in [0, 0.5] rad, rad/s"),
+    (["hip_level", "--model", "worst"], "argument --model: invalid choice: 'worst'"),
+    (["no_such_policy"], "no_such_policy: not a run directory and not one of"),
+    (["../../etc"], "../../etc: not a run directory (no model.zip)"),
+    ([""], "not a run directory (no model.zip)"),
+    (["hip_level", "--battery", "../x"], "--battery '../x': a battery name is 1-64 letters, digits, '_' or '-'"),
+    (["hip_level", "--battery", "nope"], "--battery nope: no such battery; committed: ['trunk_damping']"),
+    (["trunk_damping", "--battery", "trunk_damping", "--condition", "nope"],
+     "--condition nope: not in battery trunk_damping; conditions:"),
+    (["hip_level", "--json", "/dev/full"], "--json /dev/full: not a regular file"),
+    (["hip_level", "--rerun", "/tmp"], "--rerun /tmp: a folder; give a file name"),
+    (["hip_level", "--plots", "/dev/null"], "--plots /dev/null: exists and is not a directory"),
+    (["scripted", "--speed", "-1"], "--speed -1.0: give a commanded speed in (0, 5] m/s"),
+    (["scripted", "--speed", "nan"], "--speed nan: give a commanded speed in (0, 5] m/s"),
+    (["scripted", "--speed", "100"], "--speed 100.0: give a commanded speed in (0, 5] m/s"),
+    (["passive", "--slope", "nan"], "--slope nan: give a slope in degrees within [-10, 10]"),
+    (["passive", "--slope", "90"], "--slope 90.0: give a slope in degrees within [-10, 10]"),
+    (["hip_level", "--reps", "0"], "--reps 0: give at least 100 bootstrap resamples"),
+    (["best_fixed_damping", "--config", "/nonexistent.yaml"], "/nonexistent.yaml: no such config file"),
+    (["hip_level", "--episodes", "1", "--unknown"], "unrecognized arguments: --unknown"),
+]
+
+
+@pytest.mark.parametrize("argv, fragment", EVALUATE_ROWS, ids=[" ".join(a) or "''" for a, _ in EVALUATE_ROWS])
+def test_an_evaluation_argument_is_refused_in_one_line_before_any_episode(argv, fragment, capsys):
+    from amputee_gym.training.evaluate import main
+
+    with pytest.raises(SystemExit) as e:
+        main(argv)
+    said = (e.value.code if isinstance(e.value.code, str) else "") + capsys.readouterr().err
+    assert e.value.code not in (0, None) and fragment in said, said
