@@ -32,7 +32,7 @@ ratio μ = 75/80, so that a unit's force times its arm r, per the person's weigh
 length, is Geyer's (F r ∝ μ λ ∝ m g L). The torque the skeleton feels is ρ times that
 (the moment arm is ρ r cos(φ − φ_max), docs/physics.md §10.2). Angles, ρ and v_max
 [l_opt/s] do not change. The fibres'
-slow-twitch ratio is Umberger's default 0.5 for every muscle: BodyMechParams.m's ratios
+slow-twitch ratio is OpenSim's probe default of 0.5 (muscle/metabolics.py) for every muscle: BodyMechParams.m's ratios
 (lines 243–258) cite a web forum, which is not a source.
 
 Departures from Geyer & Herr: each fibre has a damping of 0.01 F_max per v_max (the
@@ -130,8 +130,8 @@ def build_text() -> str:
             skip_refs = True
             out += ["references: >",
                     "  Body, prosthesis and contacts: amputee_walker_trunk.yaml and its references. Muscles:",
-                    "  Geyer & Herr 2010, IEEE TNSRE 18:263, with the parameters of Thatte & Geyer 2016",
-                    "  (IEEE TBME 63:2; their public model's BodyMechParams.m). All derived numbers are in",
+                    "  Geyer & Herr 2010 (IEEE TNSRE 18(3)), with the parameters of Thatte & Geyer 2016,",
+                    "  read in their public model's BodyMechParams.m (the papers were not read). All derived numbers are in",
                     "  scripts/build_amputee_walker_muscle.py."]
         elif skip_refs and line.startswith("  "):
             continue

@@ -3,8 +3,8 @@ name: amputee_walker_muscle
 description: The trunk walker driven by Hill muscles - Geyer & Herr's seven on the sound leg and the residual thigh's GLU, HFL and cut HAM (Thatte & Geyer 2016), scaled to its 75 kg body; the trunk walker's prosthesis, contacts and joint ranges; no balance actuator.
 references: >
   Body, prosthesis and contacts: amputee_walker_trunk.yaml and its references. Muscles:
-  Geyer & Herr 2010, IEEE TNSRE 18:263, with the parameters of Thatte & Geyer 2016
-  (IEEE TBME 63:2; their public model's BodyMechParams.m). All derived numbers are in
+  Geyer & Herr 2010 (IEEE TNSRE 18(3)), with the parameters of Thatte & Geyer 2016,
+  read in their public model's BodyMechParams.m (the papers were not read). All derived numbers are in
   scripts/build_amputee_walker_muscle.py.
 slope_deg: 0.0
 nodes: [ht, hc, hb, sh, st, sk1, sk2, ss, sa, fa, fc, fb, fh, ph, pt, tk, Au, Pu, Ou, Su, aa, ac, ab, pa, pc, pb, sk, pc2, pf, Al, Pl, Ol, Sl, oa, oc, ob, ea, ec, eb, pfa, pfc, pfb, pfh]
