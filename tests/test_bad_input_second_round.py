@@ -268,7 +268,7 @@ EVALUATE_ROWS = [
     (["hip_level", "--start-noise", "9"], "--start-noise 9.0: give a noise scale in [0, 0.5] rad, rad/s"),
     (["hip_level", "--model", "worst"], "argument --model: invalid choice: 'worst'"),
     (["no_such_policy"], "no_such_policy: not a run directory and not one of"),
-    (["../../etc"], "../../etc: not a run directory (no model.zip)"),
+    (["/etc"], "/etc: not a run directory (no model.zip)"),
     ([""], "not a run directory (no model.zip)"),
     (["hip_level", "--battery", "../x"], "--battery '../x': a battery name is 1-64 letters, digits, '_' or '-'"),
     (["hip_level", "--battery", "nope"], "--battery nope: no such battery; committed: ['trunk_damping']"),
