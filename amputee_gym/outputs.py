@@ -79,6 +79,24 @@ def _check_output_file(p: Path, path: str, option: str) -> None:
         raise ModelError(f"{option} {path}: cannot be written in {parent} ({exc.strerror})") from None
 
 
+def folder_problem(folder: Path) -> str | None:
+    """Why ``folder`` could not be made or used as a folder, or None: the folders it lacks
+    are made and removed again, so that a refusal that comes later leaves nothing behind."""
+    if folder.exists():
+        return None if folder.is_dir() else "exists and is not a folder"
+    made = []
+    try:
+        for q in reversed([q for q in (folder, *folder.parents) if not q.exists()]):
+            q.mkdir()
+            made.append(q)
+    except OSError as exc:
+        return f"cannot make {q} ({exc.strerror or type(exc).__name__})"
+    finally:
+        for q in reversed(made):
+            q.rmdir()
+    return None
+
+
 def check_output_dir(path: str | None, option: str) -> None:
     """Create, before any work, an output folder, and refuse one that cannot be created
     or written."""

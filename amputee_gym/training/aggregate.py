@@ -55,24 +55,47 @@ def check_trial_name(name: Any, where: str) -> str:
     return name
 
 
+#: the largest sweep.json read [bytes]
+MAX_SWEEP_FILE_BYTES = 16 * 2**20
+
+
+def read_sweep_file(path: Path) -> dict[str, Any]:
+    """A sweep.json's mapping; a file too large, nested too deep, not JSON or not a
+    mapping ends the program with one line naming it."""
+    try:
+        if path.stat().st_size > MAX_SWEEP_FILE_BYTES:
+            raise SystemExit(f"{path}: {path.stat().st_size} bytes, larger than any sweep's definition "
+                             f"({MAX_SWEEP_FILE_BYTES} at most); give the folder train/sweep.py wrote")
+        d = json.loads(path.read_text())
+    except (OSError, ValueError, RecursionError) as e:
+        why = "nested too deep" if isinstance(e, RecursionError) else str(e)[:120]
+        raise SystemExit(f"{path}: unreadable ({why}); give the folder train/sweep.py wrote") from None
+    if not isinstance(d, dict) or d.get("mode", "grid") not in ("grid", "optuna"):
+        what = "not a mapping" if not isinstance(d, dict) else f"mode {d.get('mode')!r:.40}, not 'grid' or 'optuna'"
+        raise SystemExit(f"{path}: not a sweep's definition ({what}); give the folder train/sweep.py wrote")
+    return d
+
+
 def sweep_trials(sweep: Path) -> list[dict[str, Any]]:
     """The sweep's trials, each with its name, seed and group (its grid point's label;
     a search's trial is a group of its own). A ``sweep.json`` that is not a sweep's, or
     names a trial that is not a folder of the sweep, ends the program with one line."""
     sweep = Path(sweep)
     where = str(sweep / SWEEP_FILE)
+    d = read_sweep_file(sweep / SWEEP_FILE)
     try:
-        d = json.loads((sweep / SWEEP_FILE).read_text())
-    except (OSError, ValueError) as e:
-        raise SystemExit(f"{where}: unreadable ({e})") from None
-    try:
-        if not isinstance(d, dict):
-            raise TypeError("not a mapping")
-        if "trials" in d:
+        if d.get("mode", "grid" if "trials" in d else "optuna") == "grid":
             name = d["base"]["name"]
             labels = {p["index"]: p["label"] if p["set"] else name for p in d["points"]}
-            return [{"name": check_trial_name(t["name"], where), "seed": int(t["seed"]), "group": labels[t["point"]]}
-                    for t in d["trials"]]
+            if not isinstance(d["trials"], list):
+                raise TypeError("trials is not a list")
+            out = [{"name": check_trial_name(t["name"], where), "seed": int(t["seed"]), "group": labels[t["point"]]}
+                   for t in d["trials"]]
+            names = [t["name"] for t in out]
+            twice = sorted({n for n in names if names.count(n) > 1})
+            if twice:
+                raise ValueError(f"trial name(s) {twice[:3]} given twice")
+            return out
         out = []
         for p in sorted((sweep / "trials").glob("*.json")):
             t = json.loads(p.read_text())

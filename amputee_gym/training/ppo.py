@@ -51,6 +51,7 @@ import gymnasium as gym
 import numpy as np
 import yaml
 
+from amputee_gym.outputs import folder_problem
 from amputee_gym.training.policy_files import (
     STATISTICS_NAME,
     load_parameters,
@@ -421,6 +422,9 @@ def _prepare(args: argparse.Namespace) -> tuple[dict, Path, tuple[Path, Path | N
         out = Path(args.out or Path("runs") / cfg["name"])
         if out.exists() and not out.is_dir():
             raise SystemExit(f"{out}: a file, not a run folder; give another --out")
+        problem = folder_problem(out)
+        if problem:
+            raise SystemExit(f"--out {out}: {problem}; give a run folder under a folder you can write")
         if run_dir_entries(out):
             if not args.overwrite:
                 raise SystemExit(f"{out}: the run folder exists and is not empty; continue that run with --resume "

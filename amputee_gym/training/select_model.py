@@ -118,6 +118,10 @@ def select(run: Path, episodes: int, seed: int, by: str = "distance") -> dict:
     return row
 
 
+#: the most episodes per candidate (``--episodes``), as ``train/evaluate.py`` bounds them
+MAX_EPISODES = 10_000
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("run", help="a run folder, or a sweep folder (each finished trial without a selection)")
@@ -127,8 +131,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="the tie-breaker after the fewest falls: the longest mean distance (default) or the highest "
                          "mean return")
     args = ap.parse_args(argv)
-    if args.episodes < 1:
-        raise SystemExit(f"--episodes {args.episodes}: give at least one episode")
+    if not 1 <= args.episodes <= MAX_EPISODES:
+        raise SystemExit(f"--episodes {args.episodes}: give a number of episodes in [1, {MAX_EPISODES}]")
     if not 0 <= args.seed < 2 ** 31 - args.episodes:
         raise SystemExit(f"--seed {args.seed}: give a seed in [0, 2^31 - episodes)")
     path = Path(args.run)

@@ -71,6 +71,8 @@ from amputee_gym.training.run_config import (
     plain_config,
 )
 
+from amputee_gym.training.aggregate import read_sweep_file
+from amputee_gym.outputs import folder_problem
 from amputee_gym.model.loader import load_yaml_text
 from amputee_gym.model.model import short_repr
 
@@ -320,11 +322,7 @@ def prepare_folder(out: Path, definition: dict, cfg: dict) -> None:
 
     path = out / SWEEP_FILE
     if path.is_file():
-        try:
-            old = json.loads(path.read_text())
-        except (OSError, ValueError) as e:
-            raise SystemExit(f"{path}: unreadable ({e}); give another --out, or remove the folder to start again") \
-                from None
+        old = read_sweep_file(path)
         new = json.loads(json.dumps(definition))
         differ = sorted(k for k in set(old) | set(new) if k not in NOT_DEFINING and old.get(k) != new.get(k))
         if differ:
@@ -504,6 +502,82 @@ def is_loopback(host: str) -> bool:
         return False
 
 
+#: how long [s] the driver waits for the Ray cluster at ``--address`` to answer on its port
+#: before it stops (Ray itself retries for minutes)
+ADDRESS_TIMEOUT_S = 10.0
+#: a local Ray's ``--num-cpus`` is at most this many per core of the machine
+MAX_LOCAL_CPUS_PER_CORE = 4
+
+
+def split_address(address: str) -> tuple[str, int]:
+    """The (host, port) of a Ray address ``HOST:PORT`` or ``ray://HOST:PORT`` (an IPv6
+    host in brackets); a malformed one ends the program naming the form."""
+    form = "give HOST:PORT (or ray://HOST:PORT) with a port in [1, 65535]"
+    scheme, sep, rest = address.rpartition("://")
+    if sep and scheme != "ray":
+        raise SystemExit(f"--address {address!r}: the scheme {scheme!r} is not Ray's; {form}")
+    host, colon, port = rest.rpartition(":")
+    host = host[1:-1] if host.startswith("[") and host.endswith("]") else host
+    if not colon or not host or not port.isdigit() or not 1 <= int(port) <= 65535 or len(address) > 300 \
+            or any(c.isspace() or c in "/\\@?#" for c in host):
+        raise SystemExit(f"--address {address!r}: {form}")
+    return host, int(port)
+
+
+#: the client's opening of an HTTP/2 connection (RFC 9113 §3.4): the preface, then an empty
+#: SETTINGS frame; a gRPC server, as Ray's GCS and Ray Client servers are, answers with a
+#: SETTINGS frame of its own
+_HTTP2_OPENING = b"PRI * HTTP/2.0\r\n\r\nSM\r\n\r\n" + bytes([0, 0, 0, 4, 0, 0, 0, 0, 0])
+
+
+def check_reachable(address: str, timeout_s: float = ADDRESS_TIMEOUT_S) -> None:
+    """End the program, naming ``address``, unless its port answers within ``timeout_s``
+    [s] as a gRPC server does (Ray waits minutes on a port that is silent)."""
+    import socket
+
+    host, port = split_address(address)
+    hint = (f"start one there (ray start --head --port {port}), or leave --address out for a local Ray")
+    try:
+        conn = socket.create_connection((host, port), timeout=timeout_s)
+    except OSError as exc:
+        why = "no answer" if isinstance(exc, TimeoutError) else (exc.strerror or type(exc).__name__)
+        raise SystemExit(f"--address {address}: no Ray cluster answers at {host}:{port} ({why}, after at most "
+                         f"{timeout_s:g} s); {hint}") from None
+    head = b""
+    with conn:
+        try:
+            conn.sendall(_HTTP2_OPENING)
+            while len(head) < 9:
+                part = conn.recv(9 - len(head))
+                if not part:
+                    break
+                head += part
+        except OSError:
+            pass
+    if len(head) < 9 or head[3] != 4:
+        raise SystemExit(f"--address {address}: the port answers, but not as a Ray cluster's does (no HTTP/2 "
+                         f"settings within {timeout_s:g} s); {hint}")
+
+
+def check_ray_arguments(args: argparse.Namespace) -> None:
+    """Refuse a malformed ``--address`` or ``--node-ip-address``, and a ``--ray-temp-dir``
+    that is not a folder this user can write, before any trial is prepared."""
+    import ipaddress
+
+    if args.address is not None:
+        split_address(args.address)
+    if args.node_ip_address is not None:
+        try:
+            ipaddress.ip_address(args.node_ip_address)
+        except ValueError:
+            raise SystemExit(f"--node-ip-address {args.node_ip_address!r}: not an IP address; give this machine's "
+                             "address on the cluster's network, e.g. 10.0.0.5") from None
+    if args.ray_temp_dir is not None:
+        problem = folder_problem(Path(args.ray_temp_dir))
+        if problem:
+            raise SystemExit(f"--ray-temp-dir {args.ray_temp_dir}: {problem}; give a folder this user can write")
+
+
 def start_ray(args: argparse.Namespace) -> None:
     """``ray.init``: a local Ray on 127.0.0.1 with this machine's CPUs, or the cluster
     at ``--address``; no dashboard, no usage statistics."""
@@ -526,7 +600,11 @@ def start_ray(args: argparse.Namespace) -> None:
                  _node_ip_address="127.0.0.1", _temp_dir=args.ray_temp_dir, **kw)
     else:
         node_ip = "127.0.0.1" if loopback else args.node_ip_address
-        ray.init(address=args.address, **({"_node_ip_address": node_ip} if node_ip else {}), **kw)
+        try:
+            ray.init(address=args.address, **({"_node_ip_address": node_ip} if node_ip else {}), **kw)
+        except ConnectionError as exc:
+            raise SystemExit(f"--address {args.address}: its port answers, but not as a Ray cluster ({exc}); give "
+                             "the address that `ray start --head` printed") from None
 
 
 def check_capacity(definition: dict, cfg: dict) -> None:
@@ -685,8 +763,11 @@ def main(argv: list[str] | None = None) -> int:
         raise SystemExit("--search optuna needs at least one --set KEY=V1,V2 or KEY=LO..HI to search over")
     if args.address is not None and (args.num_cpus is not None or args.ray_temp_dir is not None):
         raise SystemExit("--num-cpus and --ray-temp-dir size a local Ray; a cluster at --address has its own")
-    if args.num_cpus is not None and args.num_cpus < 1:
-        raise SystemExit(f"--num-cpus {args.num_cpus}: give at least one CPU")
+    if args.num_cpus is not None and not 1 <= args.num_cpus <= MAX_LOCAL_CPUS_PER_CORE * os.cpu_count():
+        raise SystemExit(f"--num-cpus {args.num_cpus}: give at least one CPU, and at most "
+                         f"{MAX_LOCAL_CPUS_PER_CORE * os.cpu_count()} ({MAX_LOCAL_CPUS_PER_CORE} per core of this "
+                         f"machine's {os.cpu_count()}); a local Ray runs every trial here")
+    check_ray_arguments(args)
     if args.total_timesteps is not None and args.total_timesteps < 1:
         raise SystemExit(f"--total-timesteps {args.total_timesteps}: give a number of timesteps >= 1")
     cfg = load_config(args.config)
@@ -700,6 +781,8 @@ def main(argv: list[str] | None = None) -> int:
         check_key(k, cfg["env"].get("id", "AmputeeWalk-v1"))
     definition = sweep_definition(args, cfg, sets)
     out = Path(args.out or Path("runs") / f"{cfg['name']}_sweep").resolve()
+    if args.address is not None:
+        check_reachable(args.address)
     prepare_folder(out, definition, cfg)
     n = len(definition.get("trials", [])) or definition["search"]["trials"]
     print(f"sweep of {n} trial(s) in {out}", flush=True)
