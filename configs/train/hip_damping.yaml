@@ -1,6 +1,9 @@
 # Hip torque and prosthesis damping together, on level ground (hip_level's reward).
 # Eight envs in two pinned worker processes; the rollout is 8 x 256 = 2048 steps, as
-# hip_level's 2 x 1024.
+# hip_level's 2 x 1024. hip_level's two cures (docs/results.md §12, §16): training
+# episodes end when the hip falls below 0.9 leg lengths, and every training action
+# carries Gaussian noise of 0.1 (6 N·m of hip torque, 150 N·s/m of damping). Evaluation
+# keeps the env's fall height of 0.6 leg lengths and no noise.
 name: hip_damping
 env:
   model: amputee_walker
@@ -11,6 +14,9 @@ env:
   max_hip_torque: 60.0
   damping_bounds: [0.0, 3000.0]
   reset_noise_scale: 0.002
+  fall_height: 0.9
+  action_noise: 0.1
+eval_env: {fall_height: 0.6, action_noise: 0.0}
 max_episode_steps: 1000
 n_envs: 8
 envs_per_worker: 4

@@ -5,5 +5,5 @@
 #   python train/sweep.py --config experiments/configs/hip_damping_fall09.yaml --seeds 5
 base: ../../configs/train/hip_damping.yaml
 name: hip_damping_fall09
-env: {fall_height: 0.9}
+env: {fall_height: 0.9, action_noise: 0.0}
 eval_env: {slope_deg: 0.0, fall_height: 0.6, reward_weights: {forward: 1.0, energy: 1.0, alive: 0.5}}

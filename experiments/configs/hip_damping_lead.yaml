@@ -7,6 +7,8 @@
 base: ../../configs/train/hip_damping.yaml
 name: hip_damping_lead
 env:
+  fall_height: 0.6  # hip_damping's fall height and action noise before §12's cures
+  action_noise: 0.0
   reward_weights: {forward: 6.0, step_length: 200.0, impact: 20.0, lead: 50.0, energy: 0.5, alive: 0.5}
 normalize: {gamma: 0.995}
 ppo: {gamma: 0.995}

@@ -7,6 +7,9 @@
 # reward, steps and seed.
 base: ../../configs/train/hip_damping.yaml
 name: hip_damping_sde
+env:  # hip_damping's fall height and action noise before §12's cures
+  fall_height: 0.6
+  action_noise: 0.0
 ppo:
   use_sde: true
   sde_sample_freq: 4
