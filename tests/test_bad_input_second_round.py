@@ -37,6 +37,15 @@ def _stats(**change) -> str:
     return json.dumps(d)
 
 
+def _assert_refused(main, argv: list[str], fragment: str, capsys) -> None:
+    """``main(argv)`` ends the program with a non-zero status and one line that holds
+    ``fragment`` (in the exit's message or on stderr)."""
+    with pytest.raises(SystemExit) as e:
+        main(argv)
+    said = (e.value.code if isinstance(e.value.code, str) else "") + capsys.readouterr().err
+    assert e.value.code not in (0, None) and fragment in said, said
+
+
 # ---- (1) the statistics file of a policy folder --------------------------------------------
 STATS_ROWS = {
     "not JSON": (b"\x80\x04\x95 a pickle", "not JSON"),
@@ -292,10 +301,7 @@ EVALUATE_ROWS = [
 def test_an_evaluation_argument_is_refused_in_one_line_before_any_episode(argv, fragment, capsys):
     from amputee_gym.training.evaluate import main
 
-    with pytest.raises(SystemExit) as e:
-        main(argv)
-    said = (e.value.code if isinstance(e.value.code, str) else "") + capsys.readouterr().err
-    assert e.value.code not in (0, None) and fragment in said, said
+    _assert_refused(main, argv, fragment, capsys)
 
 
 # ---- (7) the training command's arguments: refused before any training -----------------------
@@ -333,10 +339,7 @@ def test_a_training_argument_is_refused_in_one_line_before_any_training(argv, fr
     from amputee_gym.training.ppo import main
 
     monkeypatch.chdir(tmp_path)
-    with pytest.raises(SystemExit) as e:
-        main(argv)
-    said = (e.value.code if isinstance(e.value.code, str) else "") + capsys.readouterr().err
-    assert e.value.code not in (0, None) and fragment in said, said
+    _assert_refused(main, argv, fragment, capsys)
     assert not (tmp_path / "runs").exists() and not Path("/proc/x").exists()
 
 
@@ -398,10 +401,7 @@ def test_a_sweep_argument_is_refused_in_one_line_before_ray_starts(argv, fragmen
     from amputee_gym.training.sweep import main
 
     monkeypatch.chdir(tmp_path)
-    with pytest.raises(SystemExit) as e:
-        main(argv)
-    said = (e.value.code if isinstance(e.value.code, str) else "") + capsys.readouterr().err
-    assert e.value.code not in (0, None) and fragment in said, said
+    _assert_refused(main, argv, fragment, capsys)
     assert not (tmp_path / "runs").exists() and "ray" not in sys.modules or not __import__("ray").is_initialized()
 
 
@@ -505,10 +505,7 @@ def test_a_broken_sweep_definition_is_refused_in_one_line_and_nothing_is_written
     else:
         from amputee_gym.training.sweep import main
         argv = ["--config", HIP, "--out", str(sweep)]
-    with pytest.raises(SystemExit) as e:
-        main(argv)
-    said = (e.value.code if isinstance(e.value.code, str) else "") + capsys.readouterr().err
-    assert e.value.code not in (0, None) and fragment in said, said
+    _assert_refused(main, argv, fragment, capsys)
     assert sorted(p.name for p in tmp_path.rglob("*")) == ["sweep", "sweep.json"]
     assert (sweep / "sweep.json").read_text() == text
 
@@ -536,10 +533,7 @@ def test_a_selection_or_conversion_argument_is_refused_in_one_line(command, argv
         from amputee_gym.training.select_model import main
     else:
         from amputee_gym.training.policy_files import main
-    with pytest.raises(SystemExit) as e:
-        main(argv)
-    said = (e.value.code if isinstance(e.value.code, str) else "") + capsys.readouterr().err
-    assert e.value.code not in (0, None) and fragment in said, said
+    _assert_refused(main, argv, fragment, capsys)
 
 
 # ---- (11) the amputee-gym command's arguments ------------------------------------------------

@@ -16,6 +16,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
+from collections.abc import Mapping
 from typing import Any, Callable, ClassVar
 
 from ..equations.formulations import FORMULATIONS
@@ -164,6 +165,19 @@ def _sensing(v: Any) -> None:
         Sensing(v, names)  # the entries a noise mapping names are checked against the layout when the env is built
 
 
+#: the persons of the trunk env's damping mode: the torque walker's and the muscle walker's
+PERSONS = ("simbicon", "reflex")
+
+
+def _reflex_gains(v: Any) -> None:
+    if v is not None:
+        from ..control.reflex import ReflexGains
+
+        if not isinstance(v, Mapping):
+            raise ValueError(f"reflex_gains={short(v)}: give a mapping of gain names to numbers, or None")
+        ReflexGains.from_mapping(dict(v))
+
+
 def _residual_fraction(v: Any) -> None:
     if v is not None:
         check_residual_fraction(v)
@@ -236,7 +250,8 @@ class AmputeeWalkTrunkConfig:
     #: the arguments that shape a state: ``set_state`` refuses a state made under others
     STATE_ARGUMENTS: ClassVar[tuple[str, ...]] = ("model", "formulation", "action_mode", "control_dt", "sim_dt",
                                                   "solver", "observation", "sensing", "randomize", "terrain", "push",
-                                                  "target_speed_m_s", "residual_fraction", "damping_bounds")
+                                                  "target_speed_m_s", "residual_fraction", "damping_bounds",
+                                                  "person", "reflex_gains")
 
     action_mode: str = arg("body", "", "what the action sets (muscles.py): hips, body, body+damping, *_targets, "
                            "body_pd, damping, body_residual; a muscle walker's " + ", ".join(EXCITATION_MODES),
@@ -275,6 +290,11 @@ class AmputeeWalkTrunkConfig:
                        _sensing, mapping=True)
     residual_fraction: Any = arg(None, "1", "body_residual only: each muscle's reach, a fraction of its limits",
                                  _residual_fraction)
+    person: Any = arg(None, "", "the person who walks in the damping mode: simbicon (the torque walker's) or reflex "
+                      "(the muscle walker's, control/reflex.py); None: the model's", _one_of("person", lambda: PERSONS,
+                                                                                          True))
+    reflex_gains: Any = arg(None, "", "the reflex person's gains over its defaults (ReflexGains), {name: value}",
+                            _reflex_gains, mapping=True)
 
 
 #: each env id's argument record

@@ -126,7 +126,8 @@ class AmputeeWalkTrunkEnv(WalkerEnvCore):
                  gait_samples: bool = True, model: str = "amputee_walker_trunk",
                  target_speed_m_s: float | tuple[float, float] | None = None, push: Any = None,
                  randomize: dict[str, Any] | None = None, observation: str | None = None,
-                 sensing: dict[str, Any] | None = None, residual_fraction: Any = None):
+                 sensing: dict[str, Any] | None = None, residual_fraction: Any = None, person: str | None = None,
+                 reflex_gains: dict[str, float] | None = None):
         self._kwargs = {k: v for k, v in locals().items() if k not in ("self", "__class__")}
         args = checked_arguments(self.CONFIG, self._kwargs)
         n_sub = check_timing(control_dt, sim_dt, MAX_SIM_DT_S, "the contacts' stiffness needs small steps")
@@ -142,9 +143,22 @@ class AmputeeWalkTrunkEnv(WalkerEnvCore):
         self.model = load_model(model)
         self.reward.check_model(self.model)
         check_contact_walker(self.model)
-        if muscle_elements(self.model) and action_mode not in EXCITATION_MODES:
+        muscled = bool(muscle_elements(self.model))
+        #: who walks in the damping mode: the scripted SIMBICON person on the torque walker,
+        #: the reflex person (control/reflex.py) on the muscle walker; None in other modes
+        self.person = (person or ("reflex" if muscled else "simbicon")) if action_mode in PERSON_MODES else None
+        if person is not None and action_mode not in PERSON_MODES:
+            raise ValueError(f"person={person!r} walks in the modes {PERSON_MODES}, not action_mode={action_mode!r}; "
+                             "leave it None")
+        if muscled and action_mode not in EXCITATION_MODES + ("damping",):
             raise ValueError(f"action_mode={action_mode!r}: model {self.model.name!r} is driven by its muscles; "
-                             f"valid: {EXCITATION_MODES}")
+                             f"valid: {EXCITATION_MODES + ('damping',)} (damping: the reflex person walks)")
+        if self.person is not None and (self.person == "reflex") != muscled:
+            raise ValueError(f"person={self.person!r} needs " + ("a muscle walker (model='amputee_walker_muscle')"
+                             if self.person == "reflex" else f"the torque walker; model {self.model.name!r} has "
+                             "muscles: give person='reflex'"))
+        if reflex_gains is not None and self.person != "reflex":
+            raise ValueError("reflex_gains applies to person='reflex' only; leave it None")
         self.cs = compile_model(self.model, formulation)
         self.sim = Simulator(self.cs, Settings(dt=sim_dt, alpha=-0.05, **args["solver"]))
         self.sim.set_terrain(terrain if terrain is not None else Terrain.flat())
@@ -188,7 +202,12 @@ class AmputeeWalkTrunkEnv(WalkerEnvCore):
         self._step_count = 0
         #: the scripted person behind the ``damping`` and ``body_residual`` modes (:mod:`.person`)
         self._person = (PersonDrive(self.model, self.cs, self.standing, self.damping_bounds)
-                        if action_mode in PERSON_MODES else None)
+                        if self.person == "simbicon" else None)
+        if self.person == "reflex":
+            from ..control.reflex import ReflexController, ReflexGains
+
+            self.sim.neural = ReflexController(self.model, self.cs, self.body, ReflexGains.from_mapping(
+                dict(reflex_gains or {})))
         self._push_point = None if self.push is None else PushPoint(self.model, self.cs)
         # a copy is rebuilt from these: the env's own, whatever the caller does to its mappings
         if self.residual_fraction is not None:

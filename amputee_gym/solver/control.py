@@ -198,7 +198,7 @@ class CompiledControl:
         energy = EnergyLedger(e0.E0, led[0], led[1], il, pr, led[2], led[3], led[4], tuple(led[5:]), e0.metabolic)
         s = State(t, b[self.o_z:self.o_z + n].copy(), b[self.o_zd:self.o_zd + n].copy(),
                   b[self.o_zdd:self.o_zdd + n].copy(), b[self.o_lam:self.o_lam + m].copy(),
-                  b[self.o_p:self.o_led].copy(), act, energy, int(steps), contact)
+                  b[self.o_p:self.o_led].copy(), act, energy, int(steps), contact, s0.neural)
         if b[7]:
             s.forces = (b[self.o_g:self.o_g + n].copy(), b[self.o_M:self.o_M + n * n].reshape(n, n).copy())
         if b[8]:

@@ -254,7 +254,7 @@ def hht_step(cs: CompiledSystem, st: Settings, s: State, h: float, rows: np.ndar
         if not (np.isfinite(rr) and np.isfinite(hr)):
             raise _NoConvergence(np.inf, "non-finite residual")
         if rr <= st.tol_r and hr <= st.tol_h and dz_w <= st.tol_q:
-            return State(s.t + h, z1, zd1, a, lam, s.p, s.active, s.energy, s.steps + 1, s.contact), it, res
+            return State(s.t + h, z1, zd1, a, lam, s.p, s.active, s.energy, s.steps + 1, s.contact, s.neural), it, res
         if it == st.max_iter:
             break
         J[:n, :n] = Meff + (ga * h) * cs.Ct + bh2 * (cs.Kf + cs.Km)

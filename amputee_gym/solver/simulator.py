@@ -75,6 +75,10 @@ class Simulator(EventHandling):
         self.stick_slip = [StickSlip.of(cs, el) for el in self.model.elements if el.STICK_SLIP]
         #: the muscle elements' states and their step after each solver step (solver/muscles.py)
         self.muscles = Muscles(cs, [el for el in self.model.elements if el.MUSCLE])
+        #: a controller that runs after each solver step (``advance(state, aux)``, writing
+        #: its excitations into the state's parameters and its own state into
+        #: ``State.neural``): the reflex person (control/reflex.py); None without one
+        self.neural = None
         #: the terrain the contact elements touch (level ground at y = 0 until set_terrain)
         self.terrain = None
         self._fric_aux = cs.aux_layout.index("P_fric") if "P_fric" in cs.aux_layout.extra else None
@@ -359,6 +363,8 @@ class Simulator(EventHandling):
             s = self._handle_events(s, s1, h)
             if self.muscles:
                 self._advance_muscles(s, s.t - t_before)
+            if self.neural is not None:
+                self.neural.advance(s, s.aux if s.aux is not None else self.cs.aux(s.z, s.zd, s.p))
             self.stats.substeps += 1
             if self.samples is not None:
                 self.samples.take_state(s)
@@ -390,7 +396,7 @@ class Simulator(EventHandling):
         """The state at the end of the compiled step ``r`` of length ``h`` [s] from ``s``
         (its energy ledger still that of ``s``)."""
         e = r.end
-        s1 = State(s.t + h, e.z, e.zd, e.zdd, e.lam, s.p, s.active, s.energy, s.steps + 1, s.contact)
+        s1 = State(s.t + h, e.z, e.zd, e.zdd, e.lam, s.p, s.active, s.energy, s.steps + 1, s.contact, s.neural)
         s1.forces = (e.g, e.M)
         return s1
 
@@ -419,7 +425,7 @@ class Simulator(EventHandling):
         """``n_steps`` steps of ``settings.dt``. Event-free stretches run in one
         compiled call (``hht_run``); a step where an event check fires, or Newton
         fails, is redone by :meth:`step` with the full event logic."""
-        if not self.compiled_step or self.muscles:
+        if not self.compiled_step or self.muscles or self.neural is not None:
             for _ in range(n_steps):
                 self.step()
             return self.state
@@ -493,7 +499,7 @@ class Simulator(EventHandling):
                     ts.append(t)
                 if smp is not None:
                     smp.take(ts, record[1][:run.done])
-                s1 = State(t, end.z, end.zd, end.zdd, end.lam, s.p, s.active, en, s.steps + run.done, contact)
+                s1 = State(t, end.z, end.zd, end.zdd, end.lam, s.p, s.active, en, s.steps + run.done, contact, s.neural)
                 s1.forces = (end.g, end.M)
                 s1.aux = cs.aux_dict(end.aux)
                 self.state = s1

@@ -90,13 +90,17 @@ class State:
     energy: EnergyLedger = field(default_factory=EnergyLedger)
     steps: int = 0
     contact: ContactBookkeeping = field(default_factory=ContactBookkeeping)
+    #: a controller's own state inside the step (its delay line and phases: the reflex
+    #: person's, ``control/reflex.py``), or None
+    neural: np.ndarray | None = field(default=None, repr=False, compare=False)
     forces: tuple[np.ndarray, np.ndarray] | None = field(default=None, repr=False, compare=False)
     aux: dict[str, Any] | None = field(default=None, repr=False, compare=False)
 
     def copy(self) -> "State":
         """A deep copy of the state, without the cache."""
         return State(self.t, self.z.copy(), self.zd.copy(), self.zdd.copy(), self.lam.copy(), self.p.copy(),
-                     frozenset(self.active), self.energy.copy(), self.steps, self.contact)
+                     frozenset(self.active), self.energy.copy(), self.steps, self.contact,
+                     None if self.neural is None else self.neural.copy())
 
     def clear_cache(self) -> None:
         """Drop the cached kernel outputs (after a change of ``p``)."""
@@ -112,7 +116,8 @@ class State:
                  energy=np.array([e.E0, e.dissipated, e.actuator_work, e.impact_loss, e.penalty_release,
                                   e.hydraulic, e.positive_actuator_work, e.friction, e.metabolic]),
                  positive_work=np.array(e.positive_work, dtype=float),
-                 armed=np.array(sorted(c.armed), dtype=str), last_stance_x=c.last_stance_x, scuffs=c.scuffs)
+                 armed=np.array(sorted(c.armed), dtype=str), last_stance_x=c.last_stance_x, scuffs=c.scuffs,
+                 **({} if self.neural is None else {"neural": self.neural}))
 
     @classmethod
     def load(cls, path: str | Path) -> "State":
@@ -125,4 +130,5 @@ class State:
             return cls(float(d["t"]), d["z"].copy(), d["zd"].copy(), d["zdd"].copy(), d["lam"].copy(),
                        d["p"].copy(), frozenset(str(a) for a in d["active"]),
                        EnergyLedger(*[float(x) for x in en[:8]], positive_work=positive_work,
-                                    metabolic=float(en[8]) if len(en) > 8 else 0.0), int(d["steps"]), contact)
+                                    metabolic=float(en[8]) if len(en) > 8 else 0.0), int(d["steps"]), contact,
+                       d["neural"].copy() if "neural" in d else None)

@@ -1,0 +1,197 @@
+"""Tune the reflex person's gains (amputee_gym/control/reflex.py) by CMA-ES.
+
+    python experiments/tune_reflex.py OUT_DIR [--minutes M] [--workers W] [--seconds S]
+                                      [--speed V] [--popsize N]
+
+The search runs over every gain of :class:`~amputee_gym.control.reflex.ReflexGains`, each
+as the logarithm of its ratio to the published value (Thatte & Geyer's ControlParams.m;
+``knee_lock`` this model's own), from 0 with σ0 = :data:`SIGMA0`. A reflex model starts
+walking from a walking state, as Geyer & Herr's starts at 1.3 m/s: each episode begins
+from the scripted SIMBICON person's state on the trunk walker (the same skeleton) after
+:data:`LEAD_IN_S` of walking at ``--speed``, the muscles' fibres at their balance with the
+tendons. A candidate's cost over ``--seconds`` (default 10 s) of each of its episodes is,
+as Geyer & Herr's is (the metabolic cost of transport, the speed's error, the falls),
+
+    100 (1 − t / T) + 50 fell + 10 |v̄ − v| + COT_met
+
+with t the time walked of T, v̄ the hip's mean speed (1 m/s error for a fall before
+1 s), and COT_met the metabolic energy per kg and metre [J/(kg·m)] (10 for a fall). The
+human-likeness measures stay out of the cost. Episodes are seeded, so a candidate's cost
+is a function of its gains.
+
+OUT_DIR gets ``cma.pkl`` (the optimiser's state after every generation, so that a run
+stopped at any point resumes where it stopped when started again with the same OUT_DIR;
+it is unpickled, so it is refused unless this user owns it and no one else can write it),
+``log.jsonl`` (one line per generation) and ``best.json`` (the best gains so far).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import multiprocessing as mp
+import os
+import pickle
+import stat
+import sys
+import time
+from pathlib import Path
+
+os.environ.setdefault("AMPUTEE_GYM_QUIET", "1")
+
+import cma
+import numpy as np
+
+from amputee_gym.control.reflex import ReflexGains
+
+#: CMA-ES's first step size, in log-ratio units (a factor of e^0.3 = 1.35 per gain)
+SIGMA0 = 0.3
+#: how long the scripted person walks before its state starts a reflex episode [s]
+LEAD_IN_S = 4.0
+#: the episodes' seeds (the scripted person's lead-in and the env's start noise)
+SEEDS = (0, 1)
+NAMES = ReflexGains.names()
+DEFAULTS = np.array([getattr(ReflexGains(), n) for n in NAMES])
+
+_WORKER: dict = {}
+
+
+def to_gains(x: np.ndarray) -> dict[str, float]:
+    return {n: float(v) for n, v in zip(NAMES, DEFAULTS * np.exp(np.clip(x, -3.0, 3.0)))}
+
+
+def walking_state(speed: float, seed: int):
+    """The scripted person's simulator state after :data:`LEAD_IN_S` of walking at ``speed``."""
+    from amputee_gym.env.trunk_walk import AmputeeWalkTrunkEnv
+
+    env = AmputeeWalkTrunkEnv(action_mode="damping", target_speed_m_s=speed)
+    env.reset(seed=seed)
+    a = np.zeros(env.action_space.shape, dtype=np.float32)
+    for _ in range(int(round(LEAD_IN_S / env.control_dt))):
+        _o, _r, term, _t, _i = env.step(a)
+        if term:
+            raise RuntimeError(f"the scripted person fell in its lead-in at {speed} m/s, seed {seed}")
+    return env.sim.get_state()
+
+
+def _init(speed: float, seconds: float) -> None:
+    from amputee_gym.env.trunk_walk import AmputeeWalkTrunkEnv
+
+    _WORKER["env"] = AmputeeWalkTrunkEnv(model="amputee_walker_muscle", action_mode="damping")
+    _WORKER["starts"] = [walking_state(speed, s) for s in SEEDS]
+    _WORKER["speed"], _WORKER["seconds"] = speed, seconds
+
+
+def episode(env, start, gains: dict[str, float], seconds: float, seed: int) -> dict:
+    """One reflex episode from the walking state ``start`` (another model's state of the same
+    skeleton): its time walked [s], whether it fell, its hip's mean speed [m/s] and its
+    metabolic energy [J]."""
+    from amputee_gym.control.reflex import ReflexGains
+    from amputee_gym.solver.simulator import active_rows, consistent_accelerations
+
+    env.reset(seed=seed)
+    env.sim.neural.gains = ReflexGains.from_mapping(gains)
+    s = env.sim.get_state()
+    s.z, s.zd, s.active, s.contact = start.z.copy(), start.zd.copy(), start.active, start.contact
+    s.neural = None
+    s.clear_cache()
+    env.sim.muscles.equilibrate(s.p, env.cs.aux(s.z, s.zd, s.p))
+    s.zdd, s.lam = consistent_accelerations(env.cs, s.z, s.zd, s.p, active_rows(env.cs, s.active))
+    env.sim.set_state(s)
+    hip = env.body.hip_xy[0]
+    x0, e0, t0 = float(env.sim.aux()["q"][hip]), env.sim.state.energy.metabolic, env.sim.state.t
+    a = np.zeros(env.action_space.shape, dtype=np.float32)
+    fell = False
+    for _ in range(int(round(seconds / env.control_dt))):
+        _o, _r, fell, _t, _i = env.step(a)
+        if fell:
+            break
+    t = env.sim.state.t - t0
+    dx = float(env.sim.aux()["q"][hip]) - x0
+    return {"time_s": t, "fell": bool(fell), "speed_m_s": dx / t if t > 0 else 0.0,
+            "metabolic_J": env.sim.state.energy.metabolic - e0, "distance_m": dx}
+
+
+def cost(x: np.ndarray) -> tuple[float, list[dict]]:
+    env, T, v = _WORKER["env"], _WORKER["seconds"], _WORKER["speed"]
+    mass = float(env.model.walker.body_mass_kg)
+    total, rows = 0.0, []
+    for seed, start in zip(SEEDS, _WORKER["starts"]):
+        try:
+            r = episode(env, start, to_gains(x), T, seed)
+        except Exception as exc:  # a failed solver step ends the episode as a fall
+            r = {"time_s": 0.0, "fell": True, "speed_m_s": 0.0, "metabolic_J": 0.0, "distance_m": 0.0,
+                 "error": str(exc)[:200]}
+        ev = abs(r["speed_m_s"] - v) if r["time_s"] >= 1.0 else 1.0
+        cot = r["metabolic_J"] / (mass * r["distance_m"]) if r["distance_m"] > 0.5 and not r["fell"] else 10.0
+        c = 100 * (1 - r["time_s"] / T) + 50 * r["fell"] + 10 * ev + min(cot, 10.0)
+        total += c
+        rows.append({**r, "cost": c, "cot_metabolic_J_kg_m": cot})
+    return total / len(SEEDS), rows
+
+
+def _check_own(path: Path) -> None:
+    st = os.lstat(path)
+    if stat.S_ISLNK(st.st_mode) or st.st_uid != os.getuid() or st.st_mode & 0o022:
+        raise SystemExit(f"{path}: a link, another user's, or writable by others; it is unpickled to resume, which "
+                         "runs code, so it is not read: remove it to start the search again")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("out", type=Path, help="output folder (resumed if it holds cma.pkl)")
+    ap.add_argument("--minutes", type=float, default=30.0, help="wall-time budget of this call [min]")
+    ap.add_argument("--workers", type=int, default=2, help="episode processes")
+    ap.add_argument("--seconds", type=float, default=10.0, help="episode length [s]")
+    ap.add_argument("--speed", type=float, default=1.1, help="the speed node [m/s]")
+    ap.add_argument("--popsize", type=int, default=None, help="CMA-ES's population (default its own)")
+    a = ap.parse_args(argv)
+    if not (0 < a.minutes <= 600 and 1 <= a.workers <= 64 and 2.0 <= a.seconds <= 60.0 and 0.5 <= a.speed <= 2.0
+            and (a.popsize is None or 4 <= a.popsize <= 200)):
+        ap.error("--minutes in (0, 600], --workers in [1, 64], --seconds in [2, 60], --speed in [0.5, 2] m/s, "
+                 "--popsize in [4, 200]")
+    a.out.mkdir(parents=True, exist_ok=True)
+    state_file, log_file, best_file = a.out / "cma.pkl", a.out / "log.jsonl", a.out / "best.json"
+    if state_file.exists():
+        _check_own(state_file)
+        with open(state_file, "rb") as f:
+            st = pickle.load(f)
+        if st["speed"] != a.speed or st["seconds"] != a.seconds:
+            raise SystemExit(f"{a.out}: a search at {st['speed']} m/s and {st['seconds']} s episodes; give those, or "
+                             "another OUT_DIR")
+        es, best, gen = st["es"], st["best"], st["generation"]
+        print(f"resuming at generation {gen}", flush=True)
+    else:
+        opts = {"seed": 1, "verbose": -9, **({"popsize": a.popsize} if a.popsize else {})}
+        es, best, gen = cma.CMAEvolutionStrategy(np.zeros(len(NAMES)), SIGMA0, opts), None, 0
+    t_end = time.time() + 60 * a.minutes
+    with mp.get_context("forkserver").Pool(a.workers, initializer=_init, initargs=(a.speed, a.seconds)) as pool:
+        while time.time() < t_end and not es.stop():
+            t0 = time.time()
+            gen += 1
+            xs = es.ask()
+            results = pool.map(cost, xs)
+            costs = [c for c, _ in results]
+            es.tell(xs, costs)
+            i = int(np.argmin(costs))
+            if best is None or costs[i] < best["cost"]:
+                best = {"cost": costs[i], "gains": to_gains(xs[i]), "episodes": results[i][1], "generation": gen,
+                        "speed_m_s": a.speed, "seconds": a.seconds}
+                best_file.write_text(json.dumps(best, indent=1))
+            line = {"generation": gen, "best_cost": costs[i], "median_cost": float(np.median(costs)),
+                    "best_so_far": best["cost"], "sigma": float(es.sigma),
+                    "time_walked_s": [r["time_s"] for r in results[i][1]], "wall_s": round(time.time() - t0, 1)}
+            with open(log_file, "a") as f:
+                f.write(json.dumps(line) + "\n")
+            print(json.dumps(line), flush=True)
+            tmp = state_file.with_suffix(".tmp")
+            with open(tmp, "wb") as f:
+                pickle.dump({"es": es, "best": best, "generation": gen, "speed": a.speed, "seconds": a.seconds}, f)
+            os.chmod(tmp, 0o600)
+            tmp.replace(state_file)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,166 @@
+"""The reflex person (control/reflex.py): its neural delays, its state in the simulator's
+state, and the env's refusals. The delays are Geyer & Herr's (2010) one-way delays (Thatte
+& Geyer's ControlParams.m: 5, 10 and 20 ms at hip, knee and ankle)."""
+
+from __future__ import annotations
+
+import types
+
+import numpy as np
+import pytest
+
+from amputee_gym.control.reflex import _S, DELAYS_S, MUSCLES, SIGNALS, DelayLine, ReflexController, ReflexGains
+
+
+@pytest.fixture(scope="module")
+def env():
+    from amputee_gym.env.trunk_walk import AmputeeWalkTrunkEnv
+
+    e = AmputeeWalkTrunkEnv(model="amputee_walker_muscle", action_mode="damping")
+    e.reset(seed=0)
+    return e
+
+
+def _crossing(t: np.ndarray, y: np.ndarray) -> float:
+    """The time [s] where the piecewise-linear y(t) first passes halfway between its first
+    and last values."""
+    half = 0.5 * (y[0] + y[-1])
+    k = int(np.argmax((y - half) * np.sign(y[-1] - y[0]) >= 0))
+    return float(t[k - 1] + (half - y[k - 1]) * (t[k] - t[k - 1]) / (y[k] - y[k - 1]))
+
+
+@pytest.mark.parametrize("dt, tolerance", [(0.0005, 1e-4), (0.001, 1e-4), (0.002, 1e-4), (0.0013, 2e-4)])
+@pytest.mark.parametrize("signal, muscle, level", [("F_glu_prosthetic", ("prosthetic", "glu"), "hip"),
+                                                   ("F_vas", ("sound", "vas"), "knee"),
+                                                   ("F_sol", ("sound", "sol"), "ankle")])
+def test_a_step_in_a_muscles_force_reaches_its_reflex_after_the_levels_delay(env, dt, tolerance, signal, muscle,
+                                                                             level):
+    """The force of GLU (in swing: its force feedback), VAS and SOL (in stance) steps up
+    between two solver steps; the excitation's step follows 5, 10 and 20 ms later (both
+    steps' halfway times, linear between samples): to 0.1 ms at steps of 0.5, 1 and 2 ms
+    (the model's), to 0.2 ms at 1.3 ms, whose samples of the excitation miss the delayed
+    step's middle by up to a tenth of a step."""
+    ctrl = ReflexController(env.model, env.cs, env.body)
+    t0 = 0.1003
+    base = np.zeros(len(SIGNALS))
+    base[_S["load_sound"]], base[_S["load_prosthetic"]] = 1.0, 0.0  # sound stance, prosthetic swing
+    base[_S["x_sound"]], base[_S["x_prosthetic"]] = 0.0, 0.3
+    for name in ("l_ta", "l_hfl_sound", "l_ham_sound", "l_hfl_prosthetic", "l_ham_prosthetic"):
+        base[_S[name]] = 0.5  # below every length offset
+    times = np.arange(0.0, 0.2, dt)
+    sensed, excited = [], []
+    s = types.SimpleNamespace(t=0.0, p=env.sim.state.p.copy(), neural=None, clear_cache=lambda: None)
+    for t in times:
+        x = base.copy()
+        x[_S[signal]] = 0.6 if t >= t0 else 0.2
+        ctrl.sense = lambda s_, aux, x=x: x
+        s.t = float(t)
+        ctrl.advance(s, {})
+        sensed.append(x[_S[signal]])
+        excited.append(s.p[ctrl.i_u[muscle]])
+    delay = _crossing(times, np.array(excited)) - _crossing(times, np.array(sensed))
+    assert delay == pytest.approx(DELAYS_S[level], abs=tolerance)
+    assert excited[-1] > excited[0]
+
+
+def test_the_delay_line_interpolates_between_its_samples_and_holds_its_ends():
+    line = DelayLine(2, capacity=8)
+    a = line.start(0.0, np.array([0.0, 10.0]))
+    for t in (0.001, 0.002, 0.003):
+        a = line.push(a, t, np.array([t * 1000, 10.0 - t * 1000]))
+    cols = np.array([0, 1])
+    assert line.at(a, 0.0015, cols) == pytest.approx([1.5, 8.5])
+    assert line.at(a, -1.0, cols) == pytest.approx([0.0, 10.0])  # before the line: its oldest sample
+    assert line.at(a, 5.0, cols) == pytest.approx([3.0, 7.0])
+    assert line.push(a, 0.0031, np.array([99.0, 99.0])) is a  # closer than the spacing: not kept
+    for k in range(20):  # a full ring keeps the newest samples
+        a = line.push(a, 0.004 + 0.001 * k, np.array([k, k]))
+    assert line.at(a, 0.004 + 0.001 * 19, cols) == pytest.approx([19, 19])
+    assert int(a[0]) == 8
+
+
+def test_a_restored_episode_continues_bit_for_bit(env):
+    """The delay line and the phases are the simulator state's: a state saved mid-episode
+    and restored gives the same observations and excitations."""
+    a = np.zeros(env.action_space.shape, dtype=np.float32)
+    env.reset(seed=3)
+    for _ in range(20):
+        env.step(a)
+    saved = env.get_state()
+    first = [env.step(a)[0] for _ in range(15)]
+    p_first = env.sim.state.p.copy()
+    env.set_state(saved)
+    again = [env.step(a)[0] for _ in range(15)]
+    assert all(np.array_equal(x, y) for x, y in zip(first, again))
+    assert np.array_equal(p_first, env.sim.state.p)
+    assert saved.sim.neural is not None and len(saved.sim.neural) == env.sim.neural.size
+
+
+def test_a_state_file_keeps_the_controllers_state(env, tmp_path):
+    from amputee_gym.solver.state import State
+
+    s = env.sim.get_state()
+    s.save(tmp_path / "s.npz")
+    back = State.load(tmp_path / "s.npz")
+    assert np.array_equal(back.neural, s.neural)
+
+
+def test_the_reflexes_write_every_muscles_excitation_each_step(env):
+    env.reset(seed=0)
+    env.step(np.zeros(env.action_space.shape, dtype=np.float32))
+    p = env.sim.state.p
+    ctrl = env.sim.neural
+    u = [p[ctrl.i_u[k]] for k in MUSCLES]
+    assert all(0.01 <= v <= 1.0 for v in u)
+    assert p[ctrl.i_u[("sound", "sol")]] > 0.01  # standing on the sound foot: SOL's force feedback
+
+
+@pytest.mark.parametrize("kwargs, fragment", [
+    ({"model": "amputee_walker_muscle", "action_mode": "damping", "person": "simbicon"},
+     "person='simbicon' needs the torque walker"),
+    ({"action_mode": "damping", "person": "reflex"}, "person='reflex' needs a muscle walker"),
+    ({"action_mode": "body", "person": "reflex"}, "person='reflex' walks in the modes"),
+    ({"action_mode": "damping", "person": "nobody"}, "person='nobody'; valid: ('simbicon', 'reflex')"),
+    ({"model": "amputee_walker_muscle", "action_mode": "damping", "reflex_gains": {"G_nope": 1.0}},
+     "reflex gains: unknown ['G_nope']"),
+    ({"model": "amputee_walker_muscle", "action_mode": "damping", "reflex_gains": {"G_sol": float("nan")}},
+     "reflex gain G_sol = nan: give a finite number"),
+    ({"model": "amputee_walker_muscle", "action_mode": "damping", "reflex_gains": [1, 2]},
+     "reflex_gains=[1, 2]: give a mapping"),
+    ({"action_mode": "damping", "reflex_gains": {"G_sol": 1.0}}, "reflex_gains applies to person='reflex' only"),
+    ({"model": "amputee_walker_muscle", "action_mode": "body"}, "is driven by its muscles"),
+])
+def test_a_person_that_does_not_fit_the_env_is_refused_naming_it(kwargs, fragment):
+    from amputee_gym.env.trunk_walk import AmputeeWalkTrunkEnv
+
+    with pytest.raises(ValueError) as e:
+        AmputeeWalkTrunkEnv(**kwargs)
+    assert fragment in str(e.value), str(e.value)
+
+
+def test_the_default_gains_are_the_published_ones_per_maximum_force():
+    """Spot checks against ControlParams.m (section 2): the gains per newton there are per
+    F_max here; TA's length offset is 1 − w/2 with Geyer's width w = 0.56."""
+    g = ReflexGains()
+    assert (g.G_sol, g.G_sol_ta, g.G_gas, g.G_vas, g.G_ta) == (1.2, 0.4, 1.1, 1.5, 1.1)
+    assert g.l_off_ta == pytest.approx(0.72)
+    assert g.kp_trunk == pytest.approx(1.0 / np.deg2rad(30.0)) and g.lean_ref_rad == pytest.approx(np.deg2rad(6.0))
+    assert (DELAYS_S["hip"], DELAYS_S["knee"], DELAYS_S["ankle"]) == (0.005, 0.010, 0.020)
+
+
+def test_the_tuning_refuses_to_unpickle_a_state_others_can_write(tmp_path):
+    """experiments/tune_reflex.py resumes by unpickling its cma.pkl: a file writable by
+    others is refused before it is read."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    marker = tmp_path / "ran"
+    (tmp_path / "cma.pkl").write_bytes(
+        b"cos\nsystem\n(V" + f"touch {marker}".encode() + b"\ntR.")
+    (tmp_path / "cma.pkl").chmod(0o666)
+    r = subprocess.run([sys.executable, str(root / "experiments" / "tune_reflex.py"), str(tmp_path), "--minutes", "1"],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode != 0 and "writable by others" in r.stderr, r.stderr
+    assert not marker.exists()
