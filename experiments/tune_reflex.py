@@ -5,18 +5,22 @@
 
 The search runs over every gain of :class:`~amputee_gym.control.reflex.ReflexGains`, each
 as the logarithm of its ratio to the published value (Thatte & Geyer's ControlParams.m;
-``knee_lock`` this model's own), from 0 with σ0 = :data:`SIGMA0`. A reflex model starts
+``knee_lock`` this model's own), from 0 with σ0 = :data:`SIGMA0`, and over the hydraulic's
+fixed setting (the damping action's two entries, as tanh of two more coordinates: a
+prosthetist's choice, held through the episode). A reflex model starts
 walking from a walking state, as Geyer & Herr's starts at 1.3 m/s: each episode begins
 from the scripted SIMBICON person's state on the trunk walker (the same skeleton) after
 :data:`LEAD_IN_S` of walking at ``--speed``, the muscles' fibres at their balance with the
 tendons. A candidate's cost over ``--seconds`` (default 10 s) of each of its episodes is,
 as Geyer & Herr's is (the metabolic cost of transport, the speed's error, the falls),
 
-    100 (1 − t / T) + 50 fell + 10 |v̄ − v| + COT_met
+    100 (1 − min(d, v T) / (v T)) + 10 fell + 10 |v̄ − v| + COT_met
 
-with t the time walked of T, v̄ the hip's mean speed (1 m/s error for a fall before
-1 s), and COT_met the metabolic energy per kg and metre [J/(kg·m)] (10 for a fall). The
-human-likeness measures stay out of the cost. Episodes are seeded, so a candidate's cost
+with d the hip's distance over the episode of T, v̄ its mean speed (1 m/s error for a
+fall before 1 s), and COT_met the metabolic energy per kg and metre [J/(kg·m)] (10 for a
+fall or under 0.5 m). The distance term leads, as Geyer & Herr's does for a fall: a cost
+on time walked alone made standing still the best a search found (docs/results.md §19).
+The human-likeness measures stay out of the cost. Episodes are seeded, so a candidate's cost
 is a function of its gains.
 
 OUT_DIR gets ``cma.pkl`` (the optimiser's state after every generation, so that a run
@@ -58,7 +62,12 @@ _WORKER: dict = {}
 
 
 def to_gains(x: np.ndarray) -> dict[str, float]:
-    return {n: float(v) for n, v in zip(NAMES, DEFAULTS * np.exp(np.clip(x, -3.0, 3.0)))}
+    return {n: float(v) for n, v in zip(NAMES, DEFAULTS * np.exp(np.clip(x[:len(NAMES)], -3.0, 3.0)))}
+
+
+def to_action(x: np.ndarray) -> np.ndarray:
+    """The damping action's (c_flex, c_ext) entries in [-1, 1]."""
+    return np.tanh(np.asarray(x[len(NAMES):len(NAMES) + 2], dtype=float)).astype(np.float32)
 
 
 def walking_state(speed: float, seed: int):
@@ -83,7 +92,7 @@ def _init(speed: float, seconds: float) -> None:
     _WORKER["speed"], _WORKER["seconds"] = speed, seconds
 
 
-def episode(env, start, gains: dict[str, float], seconds: float, seed: int) -> dict:
+def episode(env, start, gains: dict[str, float], seconds: float, seed: int, action: np.ndarray | None = None) -> dict:
     """One reflex episode from the walking state ``start`` (another model's state of the same
     skeleton): its time walked [s], whether it fell, its hip's mean speed [m/s] and its
     metabolic energy [J]."""
@@ -101,7 +110,7 @@ def episode(env, start, gains: dict[str, float], seconds: float, seed: int) -> d
     env.sim.set_state(s)
     hip = env.body.hip_xy[0]
     x0, e0, t0 = float(env.sim.aux()["q"][hip]), env.sim.state.energy.metabolic, env.sim.state.t
-    a = np.zeros(env.action_space.shape, dtype=np.float32)
+    a = np.zeros(env.action_space.shape, dtype=np.float32) if action is None else action
     fell = False
     for _ in range(int(round(seconds / env.control_dt))):
         _o, _r, fell, _t, _i = env.step(a)
@@ -119,13 +128,13 @@ def cost(x: np.ndarray) -> tuple[float, list[dict]]:
     total, rows = 0.0, []
     for seed, start in zip(SEEDS, _WORKER["starts"]):
         try:
-            r = episode(env, start, to_gains(x), T, seed)
+            r = episode(env, start, to_gains(x), T, seed, to_action(x))
         except Exception as exc:  # a failed solver step ends the episode as a fall
             r = {"time_s": 0.0, "fell": True, "speed_m_s": 0.0, "metabolic_J": 0.0, "distance_m": 0.0,
                  "error": str(exc)[:200]}
         ev = abs(r["speed_m_s"] - v) if r["time_s"] >= 1.0 else 1.0
         cot = r["metabolic_J"] / (mass * r["distance_m"]) if r["distance_m"] > 0.5 and not r["fell"] else 10.0
-        c = 100 * (1 - r["time_s"] / T) + 50 * r["fell"] + 10 * ev + min(cot, 10.0)
+        c = 100 * (1 - min(r["distance_m"], v * T) / (v * T)) + 10 * r["fell"] + 10 * ev + min(cot, 10.0)
         total += c
         rows.append({**r, "cost": c, "cot_metabolic_J_kg_m": cot})
     return total / len(SEEDS), rows
@@ -164,7 +173,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"resuming at generation {gen}", flush=True)
     else:
         opts = {"seed": 1, "verbose": -9, **({"popsize": a.popsize} if a.popsize else {})}
-        es, best, gen = cma.CMAEvolutionStrategy(np.zeros(len(NAMES)), SIGMA0, opts), None, 0
+        es, best, gen = cma.CMAEvolutionStrategy(np.zeros(len(NAMES) + 2), SIGMA0, opts), None, 0
     t_end = time.time() + 60 * a.minutes
     with mp.get_context("forkserver").Pool(a.workers, initializer=_init, initargs=(a.speed, a.seconds)) as pool:
         while time.time() < t_end and not es.stop():
@@ -176,7 +185,8 @@ def main(argv: list[str] | None = None) -> int:
             es.tell(xs, costs)
             i = int(np.argmin(costs))
             if best is None or costs[i] < best["cost"]:
-                best = {"cost": costs[i], "gains": to_gains(xs[i]), "episodes": results[i][1], "generation": gen,
+                best = {"cost": costs[i], "gains": to_gains(xs[i]), "damping_action": to_action(xs[i]).tolist(),
+                        "episodes": results[i][1], "generation": gen,
                         "speed_m_s": a.speed, "seconds": a.seconds}
                 best_file.write_text(json.dumps(best, indent=1))
             line = {"generation": gen, "best_cost": costs[i], "median_cost": float(np.median(costs)),

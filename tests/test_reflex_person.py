@@ -96,13 +96,83 @@ def test_a_restored_episode_continues_bit_for_bit(env):
     assert saved.sim.neural is not None and len(saved.sim.neural) == env.sim.neural.size
 
 
-def test_a_state_file_keeps_the_controllers_state(env, tmp_path):
+def test_a_state_file_keeps_the_controllers_state_and_continues_from_it(env, tmp_path):
     from amputee_gym.solver.state import State
 
+    a = np.zeros(env.action_space.shape, dtype=np.float32)
+    env.reset(seed=1)
+    for _ in range(10):
+        env.step(a)
     s = env.sim.get_state()
+    assert s.neural is not None and int(s.neural[0]) > 1
     s.save(tmp_path / "s.npz")
-    back = State.load(tmp_path / "s.npz")
-    assert np.array_equal(back.neural, s.neural)
+    ahead = [env.step(a)[0] for _ in range(5)]
+    env.sim.set_state(State.load(tmp_path / "s.npz"))
+    assert np.array_equal(env.sim.state.neural, s.neural)
+    assert all(np.array_equal(x, env.step(a)[0]) for x in ahead)
+
+
+def test_the_delay_holds_late_in_an_episode_at_the_closest_spacing(env):
+    """At 0.5 ms steps, the delay line's spacing, every step is kept (times summed step by
+    step fall short of the spacing by rounding), so the 20 ms delay holds seconds in."""
+    ctrl = ReflexController(env.model, env.cs, env.body)
+    base = np.zeros(len(SIGNALS))
+    base[_S["load_sound"]] = 1.0
+    s = types.SimpleNamespace(t=0.0, p=env.sim.state.p.copy(), neural=None, clear_cache=lambda: None)
+    t, t0, times, sensed, excited = 0.0, 4.50013, [], [], []
+    while t < 4.6:
+        x = base.copy()
+        x[_S["F_sol"]] = 0.6 if t >= t0 else 0.2
+        ctrl.sense = lambda s_, aux, x=x: x
+        s.t = t
+        ctrl.advance(s, {})
+        if t > 4.4:
+            times.append(t)
+            sensed.append(x[_S["F_sol"]])
+            excited.append(s.p[ctrl.i_u[("sound", "sol")]])
+        t += 0.0005
+    delay = _crossing(np.array(times), np.array(excited)) - _crossing(np.array(times), np.array(sensed))
+    assert delay == pytest.approx(DELAYS_S["ankle"], abs=1e-4)
+
+
+@pytest.mark.parametrize("change, fragment", [
+    (lambda a: a[:-1], "its reflex controller's state (neural) is not one"),
+    (lambda a: np.where(np.arange(a.size) == 5, np.nan, a), "is not one this env's reflex person writes"),
+    (lambda a: np.concatenate([[0.0], a[1:]]), "is not one this env's reflex person writes"),
+    (lambda a: np.concatenate([[a[0], 99.0], a[2:]]), "is not one this env's reflex person writes"),
+])
+def test_a_restored_controller_state_that_it_did_not_write_is_refused(env, change, fragment):
+    import dataclasses
+
+    env.reset(seed=2)
+    for _ in range(5):
+        env.step(np.zeros(env.action_space.shape, dtype=np.float32))
+    state = env.get_state()
+    bad = dataclasses.replace(state, sim=dataclasses.replace(state.sim, neural=change(state.sim.neural)))
+    with pytest.raises(ValueError) as e:
+        env.set_state(bad)
+    assert fragment in str(e.value)
+    env.set_state(state)  # the unchanged state is taken
+
+
+def test_a_state_made_under_the_default_person_fits_an_env_that_names_it():
+    from amputee_gym.env.trunk_walk import AmputeeWalkTrunkEnv
+
+    a = AmputeeWalkTrunkEnv(model="amputee_walker_muscle", action_mode="damping")
+    b = AmputeeWalkTrunkEnv(model="amputee_walker_muscle", action_mode="damping", person="reflex",
+                            reflex_gains=ReflexGains().as_dict())
+    a.reset(seed=0)
+    b.reset(seed=0)
+    b.set_state(a.get_state())
+    c = AmputeeWalkTrunkEnv(model="amputee_walker_muscle", action_mode="damping", reflex_gains={"G_sol": 1.0})
+    c.reset(seed=0)
+    with pytest.raises(ValueError, match="made under reflex_gains="):
+        c.set_state(a.get_state())
+
+
+def test_the_legs_loads_are_per_the_episodes_weight(env):
+    env.reset(seed=0)
+    assert env.sim.neural.body_weight_N == pytest.approx(env.draws.weight_N)
 
 
 def test_the_reflexes_write_every_muscles_excitation_each_step(env):
@@ -125,6 +195,10 @@ def test_the_reflexes_write_every_muscles_excitation_each_step(env):
      "reflex gains: unknown ['G_nope']"),
     ({"model": "amputee_walker_muscle", "action_mode": "damping", "reflex_gains": {"G_sol": float("nan")}},
      "reflex gain G_sol = nan: give a finite number"),
+    ({"model": "amputee_walker_muscle", "action_mode": "damping", "reflex_gains": {"G_sol": 10 ** 400}},
+     "reflex gain G_sol = "),
+    ({"model": "amputee_walker_muscle", "action_mode": "damping", "reflex_gains": {"G_sol": 1e9}},
+     "of magnitude at most 10000"),
     ({"model": "amputee_walker_muscle", "action_mode": "damping", "reflex_gains": [1, 2]},
      "reflex_gains=[1, 2]: give a mapping"),
     ({"action_mode": "damping", "reflex_gains": {"G_sol": 1.0}}, "reflex_gains applies to person='reflex' only"),

@@ -48,6 +48,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..finite import is_number
+
 if TYPE_CHECKING:
     from ..equations.compiled import CompiledSystem
     from ..env.trunk_body import TrunkBody
@@ -64,6 +66,8 @@ CAPACITY = int(math.ceil(max(DELAYS_S.values()) / MIN_SAMPLE_SPACING_S)) + 4
 STANCE_LOAD_BW = 0.01
 #: the lowest and highest excitation
 U_MIN, U_MAX = 0.01, 1.0
+#: the largest gain magnitude accepted (a bound far above any published gain)
+MAX_GAIN = 1e4
 #: the force-length curve's width (Geyer & Herr 2010; ``muscle.curves``' w), for TA's offset
 _W = 0.56
 
@@ -129,15 +133,20 @@ class ReflexGains:
 
     @classmethod
     def from_mapping(cls, values: dict[str, float]) -> "ReflexGains":
-        """Gains from a mapping of some of :meth:`names` to finite numbers; an unknown
-        name or a value that is not a finite number is refused, naming it."""
-        unknown = sorted(set(values) - set(cls.names()))
+        """Gains from a mapping of some of :meth:`names` to finite numbers of magnitude at
+        most :data:`MAX_GAIN`; an unknown name or another value is refused, naming it."""
+        cls.check_mapping(values)
+        return replace(cls(), **{k: float(v) for k, v in values.items()})
+
+    @classmethod
+    def check_mapping(cls, values: dict[str, float]) -> None:
+        """Refuse a mapping that :meth:`from_mapping` would not take, naming the entry."""
+        unknown = sorted(str(k) for k in set(values) - set(cls.names()))
         if unknown:
             raise ValueError(f"reflex gains: unknown {unknown}; the gains are {list(cls.names())}")
         for k, v in values.items():
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise ValueError(f"reflex gain {k} = {v!r}: give a finite number")
-        return replace(cls(), **{k: float(v) for k, v in values.items()})
+            if not is_number(v) or not abs(float(v)) <= MAX_GAIN:
+                raise ValueError(f"reflex gain {k} = {v!r:.40}: give a finite number of magnitude at most {MAX_GAIN:g}")
 
     def as_dict(self) -> dict[str, float]:
         return asdict(self)
@@ -168,7 +177,7 @@ class DelayLine:
         """The line after the sample ``x`` at ``t`` (a new array); a sample closer than
         :data:`MIN_SAMPLE_SPACING_S` to the newest replaces nothing and is not kept."""
         n, head = int(a[0]), int(a[1])
-        if t - a[2 + head] < MIN_SAMPLE_SPACING_S:
+        if t - a[2 + head] < MIN_SAMPLE_SPACING_S * (1.0 - 1e-6):  # steps of exactly the spacing are kept
             return a
         b = a.copy()
         head = (head + 1) % self.capacity
@@ -198,7 +207,8 @@ class ReflexController:
     (its ``model`` and the env's ``body``), with ``gains``. The simulator calls
     :meth:`advance` after each solver step."""
 
-    def __init__(self, model: "Model", cs: "CompiledSystem", body: "TrunkBody", gains: ReflexGains | None = None):
+    def __init__(self, model: "Model", cs: "CompiledSystem", body: "TrunkBody", gains: ReflexGains | None = None,
+                 body_weight_N: float | None = None):
         names = {el.name: el for el in model.elements if getattr(el, "MUSCLE", False)}
         missing = sorted(set(MUSCLES.values()) - set(names))
         if missing:
@@ -210,7 +220,10 @@ class ReflexController:
         self.a_force = {k: L.index(f"{n}.tendon_force") for k, n in MUSCLES.items()}
         self.f_max = {k: float(names[n].max_isometric_force) for k, n in MUSCLES.items()}
         self.l_opt = {k: float(names[n].optimal_fiber_length) for k, n in MUSCLES.items()}
-        self.body_weight_N = float(model.walker.body_mass_kg) * 9.81
+        #: the weight [N] that normalises the legs' loads: the episode's (the env sets it
+        #: at each reset and restore, after its body draws)
+        self.body_weight_N = float(body_weight_N) if body_weight_N is not None else float(
+            sum(el.m for el in model.elements if getattr(el, "m", None)) * model.gravity)
         self.cs, self.body = cs, body
         self.knee_angle = body.joint_angle["knee_sound"]
         self.knee_rate = body.joint_rate["knee_sound"]
@@ -221,6 +234,30 @@ class ReflexController:
         self.size = self.line.size + 4
         self._cols = {level: np.array([k for k, (_, lv) in enumerate(SIGNALS) if lv == level], dtype=np.intp)
                       for level in DELAYS_S}
+
+    @classmethod
+    def for_env(cls, model: "Model", cs: "CompiledSystem", body: "TrunkBody", gains: dict | None) -> "ReflexController":
+        """The controller of an env's person (``gains``: a mapping over the defaults, or None)."""
+        return cls(model, cs, body, ReflexGains.from_mapping(dict(gains or {})))
+
+    def check(self, neural: object, what: str) -> None:
+        """Refuse a state's ``neural`` array that this controller did not write: None is
+        taken (the line starts afresh at the next step)."""
+        if neural is None:
+            return
+        n, K = self.line.size, self.line.capacity
+        ok = (isinstance(neural, np.ndarray) and neural.shape == (self.size,) and neural.dtype.kind == "f"
+              and bool(np.all(np.isfinite(neural))))
+        if ok:
+            count, head = neural[0], neural[1]
+            ok = count == int(count) and 1 <= count <= K and head == int(head) and 0 <= head < K
+            if ok:
+                times = self.line._times(neural)[[(int(head) - k) % K for k in range(int(count))]]
+                ok = bool(np.all(np.diff(times) < 0)) and set(neural[n::2].tolist()) <= {0.0, 1.0}
+        if not ok:
+            raise ValueError(f"{what}: its reflex controller's state (neural) is not one this env's reflex person "
+                             f"writes: give None, or a finite float array of {self.size} whose delay line holds 1 to "
+                             f"{K} samples in time order (a state get_state returned)")
 
     # ---- sensing ------------------------------------------------------------------------
     def sense(self, s: "State", aux: dict) -> np.ndarray:
@@ -298,7 +335,7 @@ class ReflexController:
         else:
             u[("sound", "sol")], u[("sound", "gas")], u[("sound", "vas")] = g.p_sol, g.p_gas, g.p_vas
             u[("sound", "ta")] = g.p_ta + ta_length
-        return {k: min(max(v, U_MIN), U_MAX) for k, v in u.items()}
+        return {k: (min(v, U_MAX) if v >= U_MIN else U_MIN) for k, v in u.items()}  # NaN -> U_MIN
 
     # ---- the step -----------------------------------------------------------------------
     def advance(self, s: "State", aux: dict) -> None:

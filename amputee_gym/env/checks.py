@@ -175,6 +175,8 @@ def check_made_under(made_under: Any, names: tuple[str, ...], kwargs: dict[str, 
     ``names`` or holds another value than the env's ``kwargs``, naming the first
     argument that differs."""
     given = dict(made_under) if isinstance(made_under, tuple) else None
+    if given is not None:  # a state made before an argument existed was made under its default, None
+        given.update({k: None for k in names if k not in given and kwargs[k] is None})
     if given is None or set(given) != set(names):
         raise ValueError(f"set_state: the state's made_under names {short(sorted(given or (), key=repr))}; this env's "
                          f"states are made under {list(names)}: give a state its get_state made")

@@ -171,11 +171,11 @@ PERSONS = ("simbicon", "reflex")
 
 def _reflex_gains(v: Any) -> None:
     if v is not None:
-        from ..control.reflex import ReflexGains
+        from .person import neural_person
 
         if not isinstance(v, Mapping):
             raise ValueError(f"reflex_gains={short(v)}: give a mapping of gain names to numbers, or None")
-        ReflexGains.from_mapping(dict(v))
+        neural_person("reflex")[1](dict(v))
 
 
 def _residual_fraction(v: Any) -> None:
@@ -370,6 +370,11 @@ def _check_together(cls: type, given: dict[str, Any]) -> None:
     if "target_speed_m_s" in given and weights.get("speed_tracking", 0.0) != 0.0 and given["target_speed_m_s"] is None:
         raise ValueError("reward_weights['speed_tracking'] needs a commanded speed: give target_speed_m_s (a speed "
                          "in m/s or a (low, high) range)")
+    if given.get("person") is not None and given["action_mode"] not in ("damping", "body_residual"):
+        raise ValueError(f"person={short(given['person'])} walks in the modes ('damping', 'body_residual'), not "
+                         f"action_mode={given['action_mode']!r}; leave it None")
+    if given.get("reflex_gains") is not None and given.get("person") == "simbicon":
+        raise ValueError("reflex_gains applies to person='reflex' only; leave it None")
     if given.get("residual_fraction") is not None and given["action_mode"] != "body_residual":
         raise ValueError(f"residual_fraction={short(given['residual_fraction'])} applies to "
                          f"action_mode='body_residual' only, not {given['action_mode']!r}; leave it None")

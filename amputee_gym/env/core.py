@@ -330,6 +330,12 @@ class WalkerEnvCore(JobStepping, gym.Env):
             raise ValueError(f"set_state: sim is a {type(state.sim).__name__}; give the simulator State that "
                              "get_state returns")
         check_sim_state(self.cs, self.model, state.sim, "set_state: the state", consistent=False)
+        neural = getattr(self.sim, "neural", None)
+        if neural is not None:
+            neural.check(state.sim.neural, "set_state: the state")
+        elif state.sim.neural is not None:
+            raise ValueError("set_state: the state holds an in-step person's state (neural) and this env has no such "
+                             "person; give a state of an env built with the same arguments")
         last = np.array(state.last_action, dtype=np.float64) if _numbers(state.last_action) else None
         if last is None or last.shape != self.action_space.shape or not np.all(np.isfinite(last)):
             raise ValueError(f"set_state: last_action {short(state.last_action)} must be "

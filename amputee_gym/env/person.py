@@ -30,6 +30,26 @@ def register_person(name: str, factory: Callable[[], Any]) -> None:
     PERSONS[name] = factory
 
 
+#: person name -> (a function ``(model, cs, body, gains) -> controller`` that makes a person
+#: who runs inside the solver's step, as the simulator's ``neural`` controller; a function
+#: that checks a mapping of its gains, raising ValueError)
+NEURAL_PERSONS: dict[str, tuple[Callable[..., Any], Callable[[Any], None]]] = {}
+
+
+def register_neural_person(name: str, factory: Callable[..., Any], check_gains: Callable[[Any], None]) -> None:
+    """Enter a person that runs inside the step (the muscle walker's reflex person) under ``name``."""
+    if not isinstance(name, str) or not name or not callable(factory) or not callable(check_gains):
+        raise ValueError(f"register_neural_person({name!r}, ...) needs a non-empty name and two callables")
+    NEURAL_PERSONS[name] = (factory, check_gains)
+
+
+def neural_person(name: str) -> tuple[Callable[..., Any], Callable[[Any], None]]:
+    """The factory and gains check of the in-step person ``name``; a ValueError names the registered ones."""
+    if name not in NEURAL_PERSONS:
+        raise ValueError(f"no in-step person {name!r}; registered: {sorted(NEURAL_PERSONS)}")
+    return NEURAL_PERSONS[name]
+
+
 def make_person(name: str = DEFAULT_PERSON) -> Any:
     """A new person ``name``; a ValueError names the registered ones."""
     if name not in PERSONS:

@@ -38,7 +38,7 @@ from .checks import check_common, check_timing, short as _short
 from .core import EpisodeState, WalkerEnvCore
 from .excitations import EXCITATION_MODES, MuscleReadout, muscle_elements
 from .muscles import PERSON_MODES, RESIDUAL_FRACTION, TRUNK_ACTION_MODES, check_residual_fraction, standing_angles
-from .person import PersonDrive
+from .person import PersonDrive, neural_person
 from .randomization import Randomization
 from .rewards import Reward, resolve_weights
 from .sensing import Sensing
@@ -204,10 +204,13 @@ class AmputeeWalkTrunkEnv(WalkerEnvCore):
         self._person = (PersonDrive(self.model, self.cs, self.standing, self.damping_bounds)
                         if self.person == "simbicon" else None)
         if self.person == "reflex":
-            from ..control.reflex import ReflexController, ReflexGains
-
-            self.sim.neural = ReflexController(self.model, self.cs, self.body, ReflexGains.from_mapping(
-                dict(reflex_gains or {})))
+            self.sim.neural = neural_person("reflex")[0](self.model, self.cs, self.body, reflex_gains)
+            self.sim.neural.body_weight_N = self.draws.weight_N
+        # a state is made under the person who walks, whether named or the model's, and
+        # under the gains it walks with, whether given or its defaults
+        self._kwargs["person"] = self.person
+        if self.person == "reflex":
+            self._kwargs["reflex_gains"] = self.sim.neural.gains.as_dict()
         self._push_point = None if self.push is None else PushPoint(self.model, self.cs)
         # a copy is rebuilt from these: the env's own, whatever the caller does to its mappings
         if self.residual_fraction is not None:
@@ -304,6 +307,8 @@ class AmputeeWalkTrunkEnv(WalkerEnvCore):
             if self.draws.terrain is not self.sim.terrain:
                 self.sim.set_terrain(self.draws.terrain)
             self.sim.reset(self.sim.make_state(z, zd, p, base.active))
+        if self.sim.neural is not None:
+            self.sim.neural.body_weight_N = self.draws.weight_N
         if self.gait is not None:
             self.gait.reset_streams(self.sim.state)
         obs = self._true_obs()
@@ -404,6 +409,8 @@ class AmputeeWalkTrunkEnv(WalkerEnvCore):
                                  "arguments")
         if self.draws.restore(state, state.sim.p):
             self.sim.set_terrain(self.draws.terrain)
+        if self.sim.neural is not None:
+            self.sim.neural.body_weight_N = self.draws.weight_N
         if self._person is not None:
             self._person.set_phase(state.person)
         if self.gait is not None:
