@@ -8,18 +8,19 @@ as the logarithm of its ratio to the published value (Thatte & Geyer's ControlPa
 ``knee_lock`` this model's own), from 0 with σ0 = :data:`SIGMA0`, and over the hydraulic's
 fixed setting (the damping action's two entries, as tanh of two more coordinates: a
 prosthetist's choice, held through the episode). A reflex model starts
-walking from a walking state, as Geyer & Herr's starts at 1.3 m/s: each episode begins
+walking from a walking state, as Thatte & Geyer's model code starts at 1.3 m/s
+(``ControlParams.m``, ``vx0``): each episode begins
 from the scripted SIMBICON person's state on the trunk walker (the same skeleton) after
 :data:`LEAD_IN_S` of walking at ``--speed``, the muscles' fibres at their balance with the
 tendons. A candidate's cost over ``--seconds`` (default 10 s) of each of its episodes is,
-as Geyer & Herr's is (the metabolic cost of transport, the speed's error, the falls),
+the metabolic cost of transport, the speed's error and the falls,
 
     100 (1 − min(d, v T) / (v T)) + 10 fell + 10 |v̄ − v| + COT_met
 
 with d the hip's distance over the episode of T, v̄ its mean speed (1 m/s error for a
 fall before 1 s), and COT_met the metabolic energy per kg and metre [J/(kg·m)] (10 for a
-fall or under 0.5 m). The distance term leads, as Geyer & Herr's does for a fall: a cost
-on time walked alone made standing still the best a search found (docs/results.md §19).
+fall or under 0.5 m). The distance term leads: with a cost on time walked alone,
+standing still is the optimum a search finds (docs/results.md §19).
 The human-likeness measures stay out of the cost. Episodes are seeded, so a candidate's cost
 is a function of its gains.
 

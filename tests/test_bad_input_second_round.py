@@ -340,7 +340,7 @@ def test_a_training_argument_is_refused_in_one_line_before_any_training(argv, fr
 
     monkeypatch.chdir(tmp_path)
     _assert_refused(main, argv, fragment, capsys)
-    assert not (tmp_path / "runs").exists() and not Path("/proc/x").exists()
+    assert not (tmp_path / "runs").exists()
 
 
 # ---- (8) the sweep command's arguments: refused before Ray starts ----------------------------
@@ -402,7 +402,8 @@ def test_a_sweep_argument_is_refused_in_one_line_before_ray_starts(argv, fragmen
 
     monkeypatch.chdir(tmp_path)
     _assert_refused(main, argv, fragment, capsys)
-    assert not (tmp_path / "runs").exists() and "ray" not in sys.modules or not __import__("ray").is_initialized()
+    assert not (tmp_path / "runs").exists()
+    assert "ray" not in sys.modules or not sys.modules["ray"].is_initialized()
 
 
 def test_a_port_that_answers_but_not_as_ray_ends_the_sweep_in_one_line_within_a_bound(tmp_path, monkeypatch):

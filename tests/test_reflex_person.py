@@ -29,6 +29,30 @@ def _crossing(t: np.ndarray, y: np.ndarray) -> float:
     return float(t[k - 1] + (half - y[k - 1]) * (t[k] - t[k - 1]) / (y[k] - y[k - 1]))
 
 
+def _measured_delay(env, base: np.ndarray, signal: str, muscle: tuple[str, str], dt: float, t0: float,
+                    t_end: float, t_from: float = 0.0) -> tuple[float, bool]:
+    """Drive a fresh controller's sensing with ``base`` and ``signal`` stepping from 0.2 to
+    0.6 at ``t0`` [s], at solver steps of ``dt`` [s] summed as the simulator sums them; the
+    delay [s] from the sensed step's halfway time to ``muscle``'s excitation's (both
+    linear between the samples from ``t_from``), and whether the excitation rose."""
+    ctrl = ReflexController(env.model, env.cs, env.body)
+    s = types.SimpleNamespace(t=0.0, p=env.sim.state.p.copy(), neural=None, clear_cache=lambda: None)
+    t, times, sensed, excited = 0.0, [], [], []
+    while t < t_end:
+        x = base.copy()
+        x[_S[signal]] = 0.6 if t >= t0 else 0.2
+        ctrl.sense = lambda s_, aux, x=x: x
+        s.t = t
+        ctrl.advance(s, {})
+        if t >= t_from:
+            times.append(t)
+            sensed.append(x[_S[signal]])
+            excited.append(s.p[ctrl.i_u[muscle]])
+        t += dt
+    times = np.array(times)
+    return _crossing(times, np.array(excited)) - _crossing(times, np.array(sensed)), excited[-1] > excited[0]
+
+
 @pytest.mark.parametrize("dt, tolerance", [(0.0005, 1e-4), (0.001, 1e-4), (0.002, 1e-4), (0.0013, 2e-4)])
 @pytest.mark.parametrize("signal, muscle, level", [("F_glu_prosthetic", ("prosthetic", "glu"), "hip"),
                                                    ("F_vas", ("sound", "vas"), "knee"),
@@ -40,27 +64,14 @@ def test_a_step_in_a_muscles_force_reaches_its_reflex_after_the_levels_delay(env
     steps' halfway times, linear between samples): to 0.1 ms at steps of 0.5, 1 and 2 ms
     (the model's), to 0.2 ms at 1.3 ms, whose samples of the excitation miss the delayed
     step's middle by up to a tenth of a step."""
-    ctrl = ReflexController(env.model, env.cs, env.body)
-    t0 = 0.1003
     base = np.zeros(len(SIGNALS))
     base[_S["load_sound"]], base[_S["load_prosthetic"]] = 1.0, 0.0  # sound stance, prosthetic swing
     base[_S["x_sound"]], base[_S["x_prosthetic"]] = 0.0, 0.3
     for name in ("l_ta", "l_hfl_sound", "l_ham_sound", "l_hfl_prosthetic", "l_ham_prosthetic"):
         base[_S[name]] = 0.5  # below every length offset
-    times = np.arange(0.0, 0.2, dt)
-    sensed, excited = [], []
-    s = types.SimpleNamespace(t=0.0, p=env.sim.state.p.copy(), neural=None, clear_cache=lambda: None)
-    for t in times:
-        x = base.copy()
-        x[_S[signal]] = 0.6 if t >= t0 else 0.2
-        ctrl.sense = lambda s_, aux, x=x: x
-        s.t = float(t)
-        ctrl.advance(s, {})
-        sensed.append(x[_S[signal]])
-        excited.append(s.p[ctrl.i_u[muscle]])
-    delay = _crossing(times, np.array(excited)) - _crossing(times, np.array(sensed))
+    delay, rises = _measured_delay(env, base, signal, muscle, dt, t0=0.1003, t_end=0.2)
+    assert rises
     assert delay == pytest.approx(DELAYS_S[level], abs=tolerance)
-    assert excited[-1] > excited[0]
 
 
 def test_the_delay_line_interpolates_between_its_samples_and_holds_its_ends():
@@ -115,23 +126,9 @@ def test_a_state_file_keeps_the_controllers_state_and_continues_from_it(env, tmp
 def test_the_delay_holds_late_in_an_episode_at_the_closest_spacing(env):
     """At 0.5 ms steps, the delay line's spacing, every step is kept (times summed step by
     step fall short of the spacing by rounding), so the 20 ms delay holds seconds in."""
-    ctrl = ReflexController(env.model, env.cs, env.body)
     base = np.zeros(len(SIGNALS))
     base[_S["load_sound"]] = 1.0
-    s = types.SimpleNamespace(t=0.0, p=env.sim.state.p.copy(), neural=None, clear_cache=lambda: None)
-    t, t0, times, sensed, excited = 0.0, 4.50013, [], [], []
-    while t < 4.6:
-        x = base.copy()
-        x[_S["F_sol"]] = 0.6 if t >= t0 else 0.2
-        ctrl.sense = lambda s_, aux, x=x: x
-        s.t = t
-        ctrl.advance(s, {})
-        if t > 4.4:
-            times.append(t)
-            sensed.append(x[_S["F_sol"]])
-            excited.append(s.p[ctrl.i_u[("sound", "sol")]])
-        t += 0.0005
-    delay = _crossing(np.array(times), np.array(excited)) - _crossing(np.array(times), np.array(sensed))
+    delay, _ = _measured_delay(env, base, "F_sol", ("sound", "sol"), 0.0005, t0=4.50013, t_end=4.6, t_from=4.4)
     assert delay == pytest.approx(DELAYS_S["ankle"], abs=1e-4)
 
 

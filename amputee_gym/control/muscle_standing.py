@@ -20,7 +20,7 @@ simulator's state (the true one: an env's ``sensing`` noise and latency do not r
 with no delay of its own; the control step's hold (20 ms) and the activation's 10 ms are
 its lag. This is Geyer & Herr's (2010) kind of
 feedback in that it maps an error to a muscle's stimulation, not their reflexes: those
-are the reflex person's (issue 38).
+are the reflex person's (control/reflex.py).
 """
 
 from __future__ import annotations

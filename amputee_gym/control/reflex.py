@@ -10,8 +10,9 @@ linearly between its samples, so that a delay need not be a multiple of the step
 closer than :data:`MIN_SAMPLE_SPACING_S` are not kept, which bounds the line's length when
 events cut the steps short.
 
-The laws are Geyer & Herr's, with the gains of Thatte & Geyer's ``ControlParams.m`` (section
-2, lines 25–100; each gain per maximum isometric force is applied to F / F_max here). Forces
+The laws are Geyer & Herr's, their kinds and gains as Thatte & Geyer's ``ControlParams.m``
+(section 2, lines 25–100) names and sets them; the 2010 paper itself was not read here.
+Each gain per newton there is applied to F / F_max here. Forces
 are tendon forces per F_max, lengths fibre lengths per optimal fibre length, the trunk's lean
 is forward from the vertical [rad], a leg's load its feet's normal force per body weight:
 

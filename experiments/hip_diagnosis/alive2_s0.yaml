@@ -1,4 +1,4 @@
-# issue 39 screening: alive bonus 2.0 per step (a step survived outweighs a lunge's forward pay)
+# hip-learning screening: alive bonus 2.0 per step (a step survived outweighs a lunge's forward pay)
 base: ../../configs/train/hip_level.yaml
 name: hipdiag_alive2_s0
 seed: 0

@@ -1,4 +1,4 @@
-# issue 39 diagnosis: hip_level unchanged, seed 4, 100k steps, denser evaluations
+# hip-learning diagnosis: hip_level unchanged, seed 4, 100k steps, denser evaluations
 base: ../../configs/train/hip_level.yaml
 name: hipdiag_base_s4
 seed: 4

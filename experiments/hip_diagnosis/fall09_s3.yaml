@@ -1,4 +1,4 @@
-# issue 39 screening: terminate at hip below 0.9 leg lengths in training (cuts the forward pay of the fall itself)
+# hip-learning screening: terminate at hip below 0.9 leg lengths in training (cuts the forward pay of the fall itself)
 base: ../../configs/train/hip_level.yaml
 name: hipdiag_fall09_s3
 seed: 3

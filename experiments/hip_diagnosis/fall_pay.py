@@ -1,4 +1,4 @@
-"""Issue 39: how much of an open-loop lunge's return is paid while the hip is already falling.
+"""Hip-learning diagnosis: how much of an open-loop lunge's return is paid while the hip is already falling.
 
 For constant hip torques on hip_level's env (seeds 1000-1004), sums the forward and alive
 terms over the steps that end with the hip below 0.9 leg lengths (0.773 m: below every

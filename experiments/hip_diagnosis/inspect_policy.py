@@ -1,4 +1,4 @@
-"""Issue 39 diagnosis: what a trained (or untrained) hip_level policy does, step by step.
+"""Hip-learning diagnosis: what a trained (or untrained) hip_level policy does, step by step.
 
 Rolls the policy out deterministically (as the evaluation does) from held-out seeds,
 with the run's VecNormalize statistics, and prints per episode: control steps, the

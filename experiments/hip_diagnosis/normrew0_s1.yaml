@@ -1,4 +1,4 @@
-# issue 39 control: hip_level unchanged but VecNormalize without reward normalisation
+# hip-learning control: hip_level unchanged but VecNormalize without reward normalisation
 # (norm_obs stays on), seed 1, 100k steps: is the normalisation part of the lunge?
 base: ../../configs/train/hip_level.yaml
 name: hipdiag_normrew0_s1

@@ -1,4 +1,4 @@
-"""Issue 39 diagnosis: what simple open-loop hip torques earn on hip_level's env.
+"""Hip-learning diagnosis: what simple open-loop hip torques earn on hip_level's env.
 
 For each "policy" (zero torque; constant torques, --consts, in normalised units of
 max_hip_torque; open-loop Gaussian noise around zero at the untrained PPO policy's

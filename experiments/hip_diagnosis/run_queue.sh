@@ -1,5 +1,5 @@
 #!/bin/bash
-# Train the given experiment configs one after another on core 1 (issue 39 diagnosis).
+# Train the given experiment configs one after another on core 1 (the hip-learning diagnosis).
 #   bash experiments/hip_diagnosis/run_queue.sh NAME [NAME ...]   (NAME.yaml in this folder)
 # Each goes to runs/hip_diag/NAME (log in runs/hip_diag/NAME.log), trained with
 # `python -m amputee_gym.training.ppo` (Python from $PY, default .venv/bin/python). A run with a model.zip is skipped.

@@ -1,4 +1,4 @@
-# issue 39 screening: slopes drawn per episode from 0-2.25 deg in training (the passive walker walks at the top), evaluated on level ground
+# hip-learning screening: slopes drawn per episode from 0-2.25 deg in training (the passive walker walks at the top), evaluated on level ground
 base: ../../configs/train/hip_level.yaml
 name: hipdiag_slopes_s1
 seed: 1

@@ -1,4 +1,4 @@
-"""Issue 39 diagnosis: learning curves of short runs, per seed.
+"""Hip-learning diagnosis: learning curves of short runs, per seed.
 
 For each run folder: the training-time evaluation history (mean return and episode
 length at each evaluation, deterministic policy, eval env) and, from the monitor logs,
