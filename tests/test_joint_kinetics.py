@@ -176,3 +176,34 @@ def test_the_clinical_curves_follow_the_conventions(walking):
     z0 = cs.z_from_q(q0)
     a0 = jk.curves(z0[None, :], np.zeros((1, cs.n)), s.p[None, :], 75.0)["ankle_intact"]["angle_deg"][0]
     assert a0 == pytest.approx(-math.degrees(q0[cs.index("ss", "theta")]), abs=1e-9)
+
+
+def test_on_the_muscle_walker_the_moments_read_each_samples_own_muscle_states():
+    """The muscles' fibres and activations change at every solver step (after it, and the
+    accelerations are made consistent with the new tendon forces): the moments at a step's
+    end equal inverse dynamics with that state's own parameters, and not with the
+    parameters the step started from. The gait lab's record keeps each sample's."""
+    env = AmputeeWalkTrunkEnv(model="amputee_walker_muscle", action_mode="damping")
+    env.reset(seed=0)
+    for _ in range(5):
+        env.step(env.nominal_action())
+    sim, cs, m = env.sim, env.cs, env.model
+    jk = JointKinetics(m, cs, place(m))
+    env.gait.reset_streams(sim.state)
+    worst, stale, states = 0.0, 0.0, [sim.get_state()]
+    for _ in range(20):
+        s0 = sim.get_state()
+        s1 = sim.step()
+        states.append(sim.get_state())
+        for j in jk.joints:
+            dz = jk.rotation(j, s1.z, s1.p)
+            ne = _newton_euler(cs, m, s1, s1.zdd, dz)
+            own = jk.virtual_work(s1.z, s1.zd, s1.p, [dz])[0]
+            old = jk.virtual_work(s1.z, s1.zd, s0.p, [dz])[0]
+            scale = max(abs(own), 1.0)
+            worst, stale = max(worst, abs(ne - own) / scale), max(stale, abs(ne - old) / scale)
+    assert worst < 1e-6
+    assert stale > 1e-3  # the step's start parameters miss
+    p = env.gait.sample_params(np.arange(len(states)))
+    muscle = env.gait._muscle_params
+    assert np.array_equal(p[:, muscle], np.stack([s.p[muscle] for s in states]))

@@ -61,7 +61,11 @@ class ContactGaitTracker:
         self.channels = channels
         #: it samples every solver step (the walker tracker's flag; a contact walker's tracker always does)
         self.sampling = True
-        sim.samples = StepSamples(cs, channels)
+        #: the muscles' runtime parameters (excitation, activation, fibre length), which
+        #: change at every solver step: kept with each sample, for the joint kinetics
+        self._muscle_params = np.array([cs.param(f"{el.name}.{k}") for el in model.elements if el.MUSCLE
+                                        for k in ("excitation", "activation", "fiber_length")], dtype=np.intp)
+        sim.samples = StepSamples(cs, channels, self._muscle_params)
         self._work0: tuple[float, ...] = ()
         self._metabolic0 = 0.0
         #: whether the walker has muscles, whose metabolic energy the report books
@@ -101,10 +105,17 @@ class ContactGaitTracker:
         keep = np.arange(0, len(t), max(int(every), 1))
         z = np.stack([ch[f"z.{n}"][keep] for n in self._z_names], axis=1)
         zd = np.stack([ch[f"zd.{n}"][keep] for n in self._z_names], axis=1)
-        # a sample is the end of a solver step: those from a mark on ran with its parameters
+        return t[keep], self.kinetics.curves(z, zd, self.sample_params(keep), mass_kg)
+
+    def sample_params(self, keep: np.ndarray) -> np.ndarray:
+        """The runtime parameters at the samples ``keep`` (indices), one row each: a sample
+        is the end of a solver step, and those from a mark on (:meth:`before_advance`) ran
+        with its parameters; the muscles' states are each sample's own."""
         which = np.searchsorted(np.array([k for k, _ in self._p_marks]), keep, side="right") - 1
         p = np.stack([self._p_marks[i][1] for i in which])
-        return t[keep], self.kinetics.curves(z, zd, p, mass_kg)
+        if len(self._muscle_params):
+            p[:, self._muscle_params] = self.sim.samples.param_values()[keep]
+        return p
 
     @property
     def events(self) -> dict[str, LegEvents]:

@@ -3,7 +3,8 @@
 A joint is the pair (proximal, distal) of segments: hip (trunk, thigh), knee (thigh,
 shank) and ankle (shank, foot) of each leg in ``walker.legs``. Its **net moment** is
 the generalised force, on the coordinates z, of every internal element (actuators P,
-springs K, stops L, hinge friction H, the variable-length bodies O, S and D) along the
+springs K, stops L, hinge friction H, the variable-length bodies O, S and D, muscles M and
+MD) along the
 joint's virtual rotation δz: the distal segment and what hangs on it turn by one
 radian against the proximal one, everything else held. For a tree joint δz is fixed
 (the absolute angle of each distal segment + 1); for a joint bridged by a linkage (the
@@ -14,7 +15,9 @@ generalised force is what the simulator applied: for the coefficients that are
 runtime parameters (the actuators', springs', stops' and the hydraulic's damping) the
 compiled kernel's f with them and with them set to zero; for those compiled into the
 equations (hinge friction, the S spring's stiffness), their virtual work from the
-positions and rates. Internal elements that do no virtual work along δz (the
+positions and rates; for a muscle (M, MD), its tendon's force times its path's change along
+δz (its generalised force is −F_T ∂l̇_MTU/∂ż), read with the muscles' states of each
+sample. Internal elements that do no virtual work along δz (the
 ankle's, for the hip) drop out.
 
 Conventions (those of the normative table, ``data/schwartz2008_sagittal.json``):
@@ -150,6 +153,10 @@ class JointKinetics:
                     a, b = el.nodes[0], el.nodes[2]
                     self._strokes.append(((cs.index(a, "x"), cs.index(a, "y")), (cs.index(b, "x"), cs.index(b, "y")),
                                           k, float(getattr(el, "L0", 0.0)), c))
+        #: muscles (M, MD): their aux indices of the tendon's force and the path's lengthening speed
+        L = cs.aux_layout
+        self._muscles = [(L.index(f"{el.name}.tendon_force"), L.index(f"{el.name}.lengthening_speed"))
+                         for el in model.elements if el.MUSCLE]
         #: each joint's z indices of its proximal and distal segments' angles
         self._z_theta = {j.name: (theta(j.proximal), theta(j.distal)) for j in self.joints}
 
@@ -199,6 +206,10 @@ class JointKinetics:
                 dL = float(u @ [dq[xa] - dq[xb], dq[ya] - dq[yb]])
                 Ld = float(u @ [qd[xa] - qd[xb], qd[ya] - qd[yb]])
                 w -= (k * (L - L0) + c * Ld) * dL
+            if self._muscles:  # a tendon's pull F_T, whose generalised force is −F_T ∂l̇_MTU/∂ż
+                along = cs.aux(z, dz, p)["raw"]  # l̇_MTU at ż = δz: the path's change along δz
+                raw = aux["raw"]
+                w -= sum(float(raw[i_f]) * float(along[i_v]) for i_f, i_v in self._muscles)
             out.append(w)
         return out
 

@@ -41,7 +41,7 @@ class StepSamples:
     ``channels`` maps a name to an index of the concatenation [raw aux, λ]
     (:func:`aux_channel`, :func:`multiplier_channel`)."""
 
-    def __init__(self, cs: Any, channels: dict[str, int]):
+    def __init__(self, cs: Any, channels: dict[str, int], params: np.ndarray | list[int] | None = None):
         n_aux = cs.aux_layout.size
         for name, k in channels.items():
             if not 0 <= int(k) < n_aux + cs.m:
@@ -58,6 +58,13 @@ class StepSamples:
         self._rows: list[np.ndarray] = []
         self._n = 0
         self._cs = cs
+        #: runtime parameters kept with each sample (those a step changes: the muscles'
+        #: states), as indices of ``p``; taken by :meth:`take_state` only, the path a model
+        #: whose parameters change at every step takes (``Simulator.advance``)
+        self.params = np.zeros(0, dtype=np.intp) if params is None else np.asarray(params, dtype=np.intp)
+        if len(self.params) and not (0 <= self.params.min() and self.params.max() < len(cs.param_names)):
+            raise ValueError(f"sampled parameters {self.params.tolist()} out of range [0, {len(cs.param_names)})")
+        self._p_rows: list[np.ndarray] = []
 
     def scratch(self, n_steps: int) -> np.ndarray:
         """A buffer of at least ``n_steps`` rows for a compiled run to write into."""
@@ -67,6 +74,8 @@ class StepSamples:
 
     def take(self, t: np.ndarray | list[float], rows: np.ndarray) -> None:
         """Keep ``rows`` (one per step, channels in order) at end times ``t`` [s] (copied)."""
+        if len(self.params):
+            raise RuntimeError("samples that keep parameters are taken state by state (take_state)")
         self._t.append(np.array(t, dtype=float))
         self._rows.append(np.array(rows, dtype=float).reshape(len(self._t[-1]), len(self.rec)))
         self._n += len(self._t[-1])
@@ -81,12 +90,22 @@ class StepSamples:
         row[~self._is_aux] = s.lam[self._lam_sel]
         self._t.append(np.array([s.t]))
         self._rows.append(row[None, :])
+        if len(self.params):
+            self._p_rows.append(np.asarray(s.p, dtype=float)[self.params][None, :])
         self._n += 1
 
     def clear(self) -> None:
         """Forget the samples taken (a new run)."""
-        self._t, self._rows = [], []
+        self._t, self._rows, self._p_rows = [], [], []
         self._n = 0
+
+    def param_values(self) -> np.ndarray:
+        """The kept parameters (:attr:`params`), one row per sample."""
+        if not self._p_rows:
+            return np.zeros((0, len(self.params)))
+        rows = np.concatenate(self._p_rows, axis=0)
+        self._p_rows = [rows]
+        return rows
 
     def __len__(self) -> int:
         return self._n
