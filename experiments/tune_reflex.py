@@ -1,13 +1,18 @@
 """Tune the reflex person's gains (amputee_gym/control/reflex.py) by CMA-ES.
 
-    python experiments/tune_reflex.py OUT_DIR [--minutes M] [--workers W] [--seconds S]
-                                      [--speed V] [--popsize N]
+    python experiments/tune_reflex.py OUT_DIR [--body amputee|able] [--start GAINS.json]
+                                      [--minutes M] [--workers W] [--seconds S] [--speed V] [--popsize N]
 
 The search runs over every gain of :class:`~amputee_gym.control.reflex.ReflexGains`, each
 as the logarithm of its ratio to the published value (Thatte & Geyer's ControlParams.m;
 ``knee_lock`` this model's own), from 0 with σ0 = :data:`SIGMA0`, and over the hydraulic's
 fixed setting (the damping action's two entries, as tanh of two more coordinates: a
-prosthetist's choice, held through the episode). A reflex model starts
+prosthetist's choice, held through the episode; ``--body amputee``, the default). With
+``--body able`` it tunes the able-bodied twin (``able_walker_muscle``, run by
+:class:`~amputee_gym.control.reflex_walk.ReflexWalk`), over the gains alone, from a
+mid-stance start at ``--speed`` (:func:`~amputee_gym.control.reflex_walk.pendulum_start`,
+its speed × (1 + 0.03 N(0, 1)) per seed).
+A reflex model starts
 walking from a walking state, as Thatte & Geyer's model code starts at 1.3 m/s
 (``ControlParams.m``, ``vx0``): each episode begins
 from the scripted SIMBICON person's state on the trunk walker (the same skeleton) after
@@ -85,12 +90,20 @@ def walking_state(speed: float, seed: int):
     return env.sim.get_state()
 
 
-def _init(speed: float, seconds: float) -> None:
+def _init(speed: float, seconds: float, body: str = "amputee") -> None:
     from amputee_gym.env.trunk_walk import AmputeeWalkTrunkEnv
 
-    _WORKER["env"] = AmputeeWalkTrunkEnv(model="amputee_walker_muscle", action_mode="damping")
+    _WORKER["speed"], _WORKER["seconds"], _WORKER["body"] = speed, seconds, body
+    if body == "able":
+        from amputee_gym.control.reflex_walk import ReflexWalk, pendulum_start
+
+        _WORKER["walk"] = walk = ReflexWalk("able_walker_muscle")
+        _WORKER["starts"] = [pendulum_start(walk, speed, s) for s in SEEDS]
+        _WORKER["mass_kg"] = walk.mass_kg
+        return
+    _WORKER["env"] = env = AmputeeWalkTrunkEnv(model="amputee_walker_muscle", action_mode="damping", gait_samples=False)
     _WORKER["starts"] = [walking_state(speed, s) for s in SEEDS]
-    _WORKER["speed"], _WORKER["seconds"] = speed, seconds
+    _WORKER["mass_kg"] = float(env.model.walker.body_mass_kg)
 
 
 def episode(env, start, gains: dict[str, float], seconds: float, seed: int, action: np.ndarray | None = None) -> dict:
@@ -109,6 +122,8 @@ def episode(env, start, gains: dict[str, float], seconds: float, seed: int, acti
     env.sim.muscles.equilibrate(s.p, env.cs.aux(s.z, s.zd, s.p))
     s.zdd, s.lam = consistent_accelerations(env.cs, s.z, s.zd, s.p, active_rows(env.cs, s.active))
     env.sim.set_state(s)
+    if env.gait is not None:  # the gait lab's record starts at the walking start
+        env.gait.reset_streams(env.sim.state)
     hip = env.body.hip_xy[0]
     x0, e0, t0 = float(env.sim.aux()["q"][hip]), env.sim.state.energy.metabolic, env.sim.state.t
     a = np.zeros(env.action_space.shape, dtype=np.float32) if action is None else action
@@ -123,13 +138,43 @@ def episode(env, start, gains: dict[str, float], seconds: float, seed: int, acti
             "metabolic_J": env.sim.state.energy.metabolic - e0, "distance_m": dx}
 
 
+def start_point(path: Path | None, body: str) -> np.ndarray:
+    """The search's first mean: 0 (the published gains, an open hydraulic's mid setting), or
+    the log ratios of the gains in the JSON file ``path`` (its ``gains`` mapping; a gain it
+    lacks stays published, and so does ``knee_lock`` from a twin's file)."""
+    x = np.zeros(dimension(body))
+    if path is None:
+        return x
+    try:
+        entry = json.loads(path.read_text())
+        gains = ReflexGains.from_mapping(entry["gains"]).as_dict()
+        if entry.get("body") == "able":  # the twin has no passive knee: its knee_lock was never felt
+            gains["knee_lock"] = ReflexGains().knee_lock
+    except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
+        raise SystemExit(f"--start {path}: not a gains file ({exc}); give a best.json or a configs/reflex/*.json")
+    ratio = np.array([gains[n] for n in NAMES]) / DEFAULTS
+    if np.any(ratio <= 0):
+        raise SystemExit(f"--start {path}: a gain of another sign than the published one; the search is in log ratios")
+    x[:len(NAMES)] = np.clip(np.log(ratio), -3.0, 3.0)
+    return x
+
+
+def dimension(body: str) -> int:
+    """The search's coordinates: the gains, and on the amputee the hydraulic's two."""
+    return len(NAMES) + (2 if body == "amputee" else 0)
+
+
 def cost(x: np.ndarray) -> tuple[float, list[dict]]:
-    env, T, v = _WORKER["env"], _WORKER["seconds"], _WORKER["speed"]
-    mass = float(env.model.walker.body_mass_kg)
+    T, v, mass = _WORKER["seconds"], _WORKER["speed"], _WORKER["mass_kg"]
     total, rows = 0.0, []
     for seed, start in zip(SEEDS, _WORKER["starts"]):
         try:
-            r = episode(env, start, to_gains(x), T, seed, to_action(x))
+            if _WORKER["body"] == "able":
+                w = _WORKER["walk"].run(start, T, to_gains(x))
+                r = {"time_s": w.time_s, "fell": w.fell, "speed_m_s": w.speed_m_s, "metabolic_J": w.metabolic_J,
+                     "distance_m": w.distance_m}
+            else:
+                r = episode(_WORKER["env"], start, to_gains(x), T, seed, to_action(x))
         except Exception as exc:  # a failed solver step ends the episode as a fall
             r = {"time_s": 0.0, "fell": True, "speed_m_s": 0.0, "metabolic_J": 0.0, "distance_m": 0.0,
                  "error": str(exc)[:200]}
@@ -155,6 +200,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--workers", type=int, default=2, help="episode processes")
     ap.add_argument("--seconds", type=float, default=10.0, help="episode length [s]")
     ap.add_argument("--speed", type=float, default=1.1, help="the speed node [m/s]")
+    ap.add_argument("--body", choices=("amputee", "able"), default="amputee",
+                    help="the amputee's muscle walker, or its able-bodied twin")
+    ap.add_argument("--start", type=Path, default=None,
+                    help="a gains file (a best.json or a configs/reflex/*.json) to start from, in place of the "
+                         "published gains")
     ap.add_argument("--popsize", type=int, default=None, help="CMA-ES's population (default its own)")
     a = ap.parse_args(argv)
     if not (0 < a.minutes <= 600 and 1 <= a.workers <= 64 and 2.0 <= a.seconds <= 60.0 and 0.5 <= a.speed <= 2.0
@@ -167,16 +217,16 @@ def main(argv: list[str] | None = None) -> int:
         _check_own(state_file)
         with open(state_file, "rb") as f:
             st = pickle.load(f)
-        if st["speed"] != a.speed or st["seconds"] != a.seconds:
-            raise SystemExit(f"{a.out}: a search at {st['speed']} m/s and {st['seconds']} s episodes; give those, or "
-                             "another OUT_DIR")
+        if (st["speed"], st["seconds"], st.get("body", "amputee")) != (a.speed, a.seconds, a.body):
+            raise SystemExit(f"{a.out}: a search of the {st.get('body', 'amputee')} body at {st['speed']} m/s and "
+                             f"{st['seconds']} s episodes; give those, or another OUT_DIR")
         es, best, gen = st["es"], st["best"], st["generation"]
         print(f"resuming at generation {gen}", flush=True)
     else:
         opts = {"seed": 1, "verbose": -9, **({"popsize": a.popsize} if a.popsize else {})}
-        es, best, gen = cma.CMAEvolutionStrategy(np.zeros(len(NAMES) + 2), SIGMA0, opts), None, 0
+        es, best, gen = cma.CMAEvolutionStrategy(start_point(a.start, a.body), SIGMA0, opts), None, 0
     t_end = time.time() + 60 * a.minutes
-    with mp.get_context("forkserver").Pool(a.workers, initializer=_init, initargs=(a.speed, a.seconds)) as pool:
+    with mp.get_context("forkserver").Pool(a.workers, initializer=_init, initargs=(a.speed, a.seconds, a.body)) as pool:
         while time.time() < t_end and not es.stop():
             t0 = time.time()
             gen += 1
@@ -186,7 +236,8 @@ def main(argv: list[str] | None = None) -> int:
             es.tell(xs, costs)
             i = int(np.argmin(costs))
             if best is None or costs[i] < best["cost"]:
-                best = {"cost": costs[i], "gains": to_gains(xs[i]), "damping_action": to_action(xs[i]).tolist(),
+                best = {"cost": costs[i], "body": a.body, "gains": to_gains(xs[i]),
+                        "damping_action": to_action(xs[i]).tolist() if a.body == "amputee" else None,
                         "episodes": results[i][1], "generation": gen,
                         "speed_m_s": a.speed, "seconds": a.seconds}
                 best_file.write_text(json.dumps(best, indent=1))
@@ -198,7 +249,8 @@ def main(argv: list[str] | None = None) -> int:
             print(json.dumps(line), flush=True)
             tmp = state_file.with_suffix(".tmp")
             with open(tmp, "wb") as f:
-                pickle.dump({"es": es, "best": best, "generation": gen, "speed": a.speed, "seconds": a.seconds}, f)
+                pickle.dump({"es": es, "best": best, "generation": gen, "speed": a.speed, "seconds": a.seconds,
+                             "body": a.body}, f)
             os.chmod(tmp, 0o600)
             tmp.replace(state_file)
     return 0

@@ -28,10 +28,12 @@ BodyMechParams.m lines 39–72); the trunk walker is built on a 75 kg person (Wi
 segments; with the prosthesis its body is 70.1 kg) with legs of 0.859 m. Lengths (l_opt,
 l_slack, moment arms r) scale by the leg lengths' ratio λ = 0.859, so that every strain and
 fibre length per l_opt is Geyer's at the same joint angles; forces by the persons' masses'
-ratio μ = 75/80, so that a unit's force times its arm r, per the person's weight and leg
-length, is Geyer's (F r ∝ μ λ ∝ m g L). The torque the skeleton feels is ρ times that
-(the moment arm is ρ r cos(φ − φ_max), docs/physics.md §10.2). Angles, ρ and v_max
-[l_opt/s] do not change. The fibres'
+ratio μ = 75/80, and by 1/ρ: the moment arm is −dl_MTU/dφ = ρ r cos(φ − φ_max)
+(docs/physics.md §10.2), where Geyer & Herr apply r cos(φ − φ_max), so a unit of F_max/ρ
+gives about its joint the torque Geyer & Herr's unit gives at the same activation, fibre
+length and velocity (their joint strength), and its force per F_max, which their reflex
+gains multiply, is theirs. So a unit's torque per the person's weight and leg length is
+Geyer's (F ρ r ∝ μ λ ∝ m g L). Angles, ρ and v_max [l_opt/s] do not change. The fibres'
 slow-twitch ratio is OpenSim's probe default of 0.5 (muscle/metabolics.py) for every muscle: BodyMechParams.m's ratios
 (lines 243–258) cite a web forum, which is not a source.
 
@@ -95,10 +97,19 @@ def joint_nodes(side: str, joint: str, foot_theta: float) -> tuple[tuple[str, st
     return {"ankle": (("ss", "fc"), -foot_theta), "knee": (("st", "ss"), 0.0), "hip": (("hc", thigh), 0.0)}[joint]
 
 
+def strength_factor(unit: str) -> float:
+    """1/ρ of ``unit``'s path (one ρ for all its joints): the factor on F_max that makes its
+    joint torques Geyer & Herr's (module docstring)."""
+    rhos = {rho for _j, _r, _pm, _pr, rho, _s, _a in PATHS[unit]}
+    if len(rhos) != 1:
+        raise ValueError(f"unit {unit}: its joints have ρ {sorted(rhos)}; the strength rule needs one")
+    return 1.0 / rhos.pop()
+
+
 def muscle_line(name: str, unit: str, side: str, foot_theta: float, lam: float, mu: float) -> str:
     F, l_opt, v_max, l_slack = UNITS[unit]
     nodes: list[str] = []
-    fields = [f"max_isometric_force: {mu * F:.3f}", f"optimal_fiber_length: {lam * l_opt:.6f}",
+    fields = [f"max_isometric_force: {mu * F * strength_factor(unit):.3f}", f"optimal_fiber_length: {lam * l_opt:.6f}",
               f"tendon_slack_length: {lam * l_slack:.6f}", f"max_contraction_velocity: {v_max}",
               f"fiber_damping: {FIBER_DAMPING}", f"tau: {TAU_S}"]
     for j, (joint, r, pmax, pref, rho, sign, arm) in enumerate(PATHS[unit], 1):
@@ -153,6 +164,11 @@ def build_text() -> str:
             out.append("  # the residual thigh's hip muscles, the hamstrings cut to a hip extensor")
             out += [muscle_line(n, u, "residual", foot_theta, lam, mu) for n, u in RESIDUAL]
             out.append(line)
+        elif line.strip().startswith(("sound: {segments", "prosthetic: {segments")):
+            side = "sound" if line.strip().startswith("sound") else "prosthetic"
+            units = SOUND if side == "sound" else RESIDUAL
+            roles = ", ".join(f"{u.lower().replace('cut', '')}: {n}" for n, u in units)
+            out.append(line.rstrip()[:-1] + f", muscles: {{{roles}}}}}")
         elif line.strip().startswith("joint_actuators:"):
             out.append("  joint_actuators: {hip_sound: hip_sound_joint, hip_prosthetic: hip_residual_joint, "
                        "knee_sound: knee_sound_joint, ankle_sound: ankle_sound_joint}")

@@ -54,7 +54,7 @@ def _cfg(**env):
     ({"id": "AmputeeWalkTrunk-v1", "terrain": {"kind": "hills"}}, "env.terrain"),
     ({"id": "AmputeeWalkTrunk-v1", "observation": "eyes"}, "env.observation='eyes'; valid: ('full', 'knee_sensors')"),
     ({"id": "AmputeeWalkTrunk-v1", "action_mode": "damping", "residual_fraction": 0.2},
-     "residual_fraction=0.2 applies to action_mode='body_residual' only"),
+     "residual_fraction=0.2 applies to action_mode='body_residual' and the"),
     ({"id": "AmputeeWalkTrunk-v1", "reward_weights": {"speed_tracking": 1.0}},
      "reward_weights['speed_tracking'] needs a commanded speed"),
     ({"reward_weights": {"upright": 1.0}}, "reward_weights['upright']: this env has no trunk_angle_rad()"),

@@ -2,15 +2,16 @@
 their sources, its ranges and judgements against hand computation, its curve measures
 against their definitions, and the clinical sheet on a walked episode."""
 
+import dataclasses
 import math
 
 import numpy as np
 import pytest
 
 from amputee_gym.gait_lab.cycle import CYCLE_PCT, CycleCurves
-from amputee_gym.gait_lab.human_likeness import human_likeness, load_references, summary
+from amputee_gym.gait_lab.human_likeness import able_bodied_likeness, human_likeness, load_references, summary
 from amputee_gym.gait_lab.normative import load_table
-from amputee_gym.gait_lab.sheet import JointCycles, _bands, curve_likeness
+from amputee_gym.gait_lab.sheet import JointCycles, _bands, able_bodied_curve_likeness, curve_likeness
 
 LEG_M, G = 0.85925, 9.81
 
@@ -122,6 +123,42 @@ def test_the_judgements_follow_the_values():
     assert h4["peak_knee_flexion_loading_intact_deg"]["value"] == 18.0
     with pytest.raises(ValueError, match="leg_length_m"):
         human_likeness(_report(), 0.0, 700.0)
+
+
+def test_a_twin_is_judged_leg_by_leg_on_the_able_bodied_rows():
+    """Two intact legs (sides right and left): each leg's values against the ranges of the
+    speed-matched class (free at 1.1 m/s: foot off 59 +- 2 %) and the clearance's; no
+    transfemoral row."""
+    rep = {"sides": ["right", "left"], "speed_m_s": 1.1,
+           "stance_pct_of_stride": {"right": 60.0, "left": 54.0},
+           "stance_time_s": {"right": 0.70, "left": 0.66},
+           "peak_knee_flexion_loading_deg": {"right": 18.0, "left": 40.0},
+           "peak_knee_flexion_swing_deg": {"right": 60.0, "left": 61.0},
+           "min_toe_clearance_m": {"right": 0.013, "left": 0.030},
+           "grf": {"peak_normal_force_N": {"right": 1.1 * 700.0, "left": 2.0 * 700.0}}}
+    h = able_bodied_likeness(rep, LEG_M, 700.0, G)
+    assert set(h) == {"speed_m_s"} | {f"{m}_{s}{u}" for s in ("right", "left") for m, u in (
+        ("stance_pct", ""), ("peak_vertical_force", "_BW"), ("peak_knee_flexion_loading", "_deg"),
+        ("peak_knee_flexion_swing", "_deg"), ("min_toe_clearance", "_mm"))}
+    assert (h["stance_pct_right"]["low"], h["stance_pct_right"]["high"]) == (55.0, 63.0)
+    assert h["stance_pct_right"]["inside"] and h["stance_pct_left"]["inside"] is False  # 54 % below 55
+    assert h["peak_vertical_force_left_BW"]["value"] == pytest.approx(2.0)
+    assert h["peak_vertical_force_left_BW"]["inside"] is False and h["peak_vertical_force_right_BW"]["inside"]
+    assert h["peak_knee_flexion_loading_left_deg"]["inside"] is False
+    assert h["min_toe_clearance_left_mm"]["value"] == pytest.approx(30.0)
+    assert h["min_toe_clearance_left_mm"]["inside"] is False  # above 21.9 mm
+    with pytest.raises(ValueError, match="two sides"):
+        able_bodied_likeness({"sides": ["one"]}, LEG_M, 700.0, G)
+
+
+def test_a_twins_push_off_is_judged_on_each_leg():
+    on, off = _cycles(0.0), _cycles(3.0)  # the right leg on the band's mean, the left 3 SD off
+    cycles = dataclasses.replace(on, curves={"right": on.curves["intact"], "left": off.curves["intact"]})
+    like = able_bodied_curve_likeness(cycles)
+    assert "peak_ankle_power_intact_W_kg" not in like
+    assert like["peak_ankle_power_right_W_kg"]["inside"] is True
+    assert like["peak_ankle_power_left_W_kg"]["inside"] is False
+    assert set(like["curves"]) == {"right", "left"}
 
 
 def test_the_speed_matched_references_are_the_tables_peaks():

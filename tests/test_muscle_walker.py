@@ -24,25 +24,15 @@ import amputee_gym  # noqa: F401  (registers the envs)
 from amputee_gym.control.muscle_standing import StandingFeedback
 from amputee_gym.env.trunk_walk import AmputeeWalkTrunkEnv
 
+import thatte_geyer as TG
+
 MODEL = "amputee_walker_muscle"
 #: the trunk walker against Geyer & Herr's body: leg 0.85925 m against 1.0 m
 LAMBDA = 0.85925
-#: Thatte & Geyer's paths in their angles (ankle plantarflexion, knee flexion, hip
-#: extension, radians from neutral): (joint, r [m], φ_max [deg], φ_ref [deg], ρ, dl/dφ's
-#: sign), cosine arms at the ankle and the knee (φ_max given), constant at the hip
-#: (BodyMechParams.m 114–164, NeuroMuscularLibrary.slx's Link blocks)
-PATHS = {
-    "sol_sound": [("ankle", 0.05, 20, -10, 0.5, -1)],
-    "ta_sound": [("ankle", 0.04, -10, 20, 0.7, +1)],
-    "gas_sound": [("ankle", 0.05, 20, -10, 0.7, -1), ("knee", 0.05, 40, 15, 0.7, -1)],
-    "vas_sound": [("knee", 0.06, 15, 55, 0.7, +1)],
-    "ham_sound": [("hip", 0.08, None, -25, 0.7, -1), ("knee", 0.05, 0, 0, 0.7, -1)],
-    "glu_sound": [("hip", 0.10, None, -30, 0.5, -1)],
-    "hfl_sound": [("hip", 0.10, None, 0, 0.5, +1)],
-    "glu_residual": [("hip_residual", 0.10, None, -30, 0.5, -1)],
-    "hfl_residual": [("hip_residual", 0.10, None, 0, 0.5, +1)],
-    "ham_residual": [("hip_residual", 0.08, None, -25, 0.7, -1)],
-}
+#: Thatte & Geyer's paths (tests/thatte_geyer.py) on the sound leg, and the residual thigh's
+#: hip muscles about the residual hip
+PATHS = {**{f"{u}_sound": path for u, path in TG.PATHS.items()},
+         **{f"{u}_residual": [("hip_residual", *TG.PATHS[u][0][1:])] for u in ("glu", "hfl", "ham")}}
 #: the joint sensors (zero-strength P elements) and the sign that turns their angle
 #: (θ_a − θ_b: the hips' and the knee's flexion, the ankle's dorsiflexion) into Thatte &
 #: Geyer's (plantarflexion, flexion, extension)
@@ -125,20 +115,21 @@ def test_path_lengths_are_thatte_and_geyers_at_random_poses(env):
             assert cs.output(aux, f"{muscle}.length") == pytest.approx(LAMBDA * length, abs=2e-6), muscle
 
 
-#: Geyer & Herr's units in Thatte & Geyer's BodyMechParams.m (lines 196–241): F_max [N],
-#: l_opt, l_slack [m]; the residual hamstring's lengths × 34.87/46 (line 227)
-UNITS = {"sol_sound": (4000, 0.04, 0.26), "ta_sound": (800, 0.06, 0.24), "gas_sound": (1500, 0.05, 0.40),
-         "vas_sound": (6000, 0.08, 0.23), "ham_sound": (3000, 0.10, 0.31), "glu_sound": (1500, 0.11, 0.13),
-         "hfl_sound": (2000, 0.11, 0.10), "glu_residual": (1500, 0.11, 0.13), "hfl_residual": (2000, 0.11, 0.10),
-         "ham_residual": (3000, 34.87 / 46 * 0.10, 34.87 / 46 * 0.31)}
+#: Geyer & Herr's units (tests/thatte_geyer.py): F_max [N], l_opt, l_slack [m]; the residual
+#: hamstring's lengths × 34.87/46
+UNITS = {**{f"{u}_sound": v for u, v in TG.UNITS.items()}, "glu_residual": TG.UNITS["glu"],
+         "hfl_residual": TG.UNITS["hfl"],
+         "ham_residual": (TG.UNITS["ham"][0], TG.HAM_CUT * TG.UNITS["ham"][1], TG.HAM_CUT * TG.UNITS["ham"][2])}
 
 
 def test_units_are_geyers_scaled_to_the_body(env):
-    """Forces × 75/80 (the bodies' masses), lengths × 0.859 (their legs'), activation τ 10 ms."""
+    """Forces × 75/80 (the bodies' masses) / ρ (so that the torque on the moment arm ρ r is
+    Geyer & Herr's r F), lengths × 0.859 (their legs'), activation τ 10 ms."""
     for el in env.model.elements:
         if el.MUSCLE:
             F, l_opt, l_slack = UNITS[el.name]
-            assert el.max_isometric_force == pytest.approx(F * 75.0 / 80.0, rel=1e-6)
+            rho = PATHS[el.name][0][4]
+            assert el.max_isometric_force == pytest.approx(F * 75.0 / 80.0 / rho, rel=1e-6)
             assert el.optimal_fiber_length == pytest.approx(l_opt * LAMBDA, abs=1e-6)  # the file rounds to 1 µm
             assert el.tendon_slack_length == pytest.approx(l_slack * LAMBDA, abs=1e-6)
             assert el.tau == 0.01

@@ -9,7 +9,7 @@ import types
 import numpy as np
 import pytest
 
-from amputee_gym.control.reflex import _S, DELAYS_S, MUSCLES, SIGNALS, DelayLine, ReflexController, ReflexGains
+from amputee_gym.control.reflex import DELAYS_S, DelayLine, ReflexController, ReflexGains
 
 
 @pytest.fixture(scope="module")
@@ -35,18 +35,19 @@ def _measured_delay(env, base: np.ndarray, signal: str, muscle: tuple[str, str],
     0.6 at ``t0`` [s], at solver steps of ``dt`` [s] summed as the simulator sums them; the
     delay [s] from the sensed step's halfway time to ``muscle``'s excitation's (both
     linear between the samples from ``t_from``), and whether the excitation rose."""
-    ctrl = ReflexController(env.model, env.cs, env.body)
+    ctrl = ReflexController(env.model, env.cs)
+    S = ctrl.index
     s = types.SimpleNamespace(t=0.0, p=env.sim.state.p.copy(), neural=None, clear_cache=lambda: None)
     t, times, sensed, excited = 0.0, [], [], []
     while t < t_end:
         x = base.copy()
-        x[_S[signal]] = 0.6 if t >= t0 else 0.2
+        x[S[signal]] = 0.6 if t >= t0 else 0.2
         ctrl.sense = lambda s_, aux, x=x: x
         s.t = t
         ctrl.advance(s, {})
         if t >= t_from:
             times.append(t)
-            sensed.append(x[_S[signal]])
+            sensed.append(x[S[signal]])
             excited.append(s.p[ctrl.i_u[muscle]])
         t += dt
     times = np.array(times)
@@ -55,8 +56,8 @@ def _measured_delay(env, base: np.ndarray, signal: str, muscle: tuple[str, str],
 
 @pytest.mark.parametrize("dt, tolerance", [(0.0005, 1e-4), (0.001, 1e-4), (0.002, 1e-4), (0.0013, 2e-4)])
 @pytest.mark.parametrize("signal, muscle, level", [("F_glu_prosthetic", ("prosthetic", "glu"), "hip"),
-                                                   ("F_vas", ("sound", "vas"), "knee"),
-                                                   ("F_sol", ("sound", "sol"), "ankle")])
+                                                   ("F_vas_sound", ("sound", "vas"), "knee"),
+                                                   ("F_sol_sound", ("sound", "sol"), "ankle")])
 def test_a_step_in_a_muscles_force_reaches_its_reflex_after_the_levels_delay(env, dt, tolerance, signal, muscle,
                                                                              level):
     """The force of GLU (in swing: its force feedback), VAS and SOL (in stance) steps up
@@ -64,11 +65,12 @@ def test_a_step_in_a_muscles_force_reaches_its_reflex_after_the_levels_delay(env
     steps' halfway times, linear between samples): to 0.1 ms at steps of 0.5, 1 and 2 ms
     (the model's), to 0.2 ms at 1.3 ms, whose samples of the excitation miss the delayed
     step's middle by up to a tenth of a step."""
-    base = np.zeros(len(SIGNALS))
-    base[_S["load_sound"]], base[_S["load_prosthetic"]] = 1.0, 0.0  # sound stance, prosthetic swing
-    base[_S["x_sound"]], base[_S["x_prosthetic"]] = 0.0, 0.3
-    for name in ("l_ta", "l_hfl_sound", "l_ham_sound", "l_hfl_prosthetic", "l_ham_prosthetic"):
-        base[_S[name]] = 0.5  # below every length offset
+    S = env.sim.neural.index
+    base = np.zeros(len(S))
+    base[S["load_sound"]], base[S["load_prosthetic"]] = 1.0, 0.0  # sound stance, prosthetic swing
+    base[S["x_sound"]], base[S["x_prosthetic"]] = 0.0, 0.3
+    for name in ("l_ta_sound", "l_hfl_sound", "l_ham_sound", "l_hfl_prosthetic", "l_ham_prosthetic"):
+        base[S[name]] = 0.5  # below every length offset
     delay, rises = _measured_delay(env, base, signal, muscle, dt, t0=0.1003, t_end=0.2)
     assert rises
     assert delay == pytest.approx(DELAYS_S[level], abs=tolerance)
@@ -126,9 +128,10 @@ def test_a_state_file_keeps_the_controllers_state_and_continues_from_it(env, tmp
 def test_the_delay_holds_late_in_an_episode_at_the_closest_spacing(env):
     """At 0.5 ms steps, the delay line's spacing, every step is kept (times summed step by
     step fall short of the spacing by rounding), so the 20 ms delay holds seconds in."""
-    base = np.zeros(len(SIGNALS))
-    base[_S["load_sound"]] = 1.0
-    delay, _ = _measured_delay(env, base, "F_sol", ("sound", "sol"), 0.0005, t0=4.50013, t_end=4.6, t_from=4.4)
+    S = env.sim.neural.index
+    base = np.zeros(len(S))
+    base[S["load_sound"]] = 1.0
+    delay, _ = _measured_delay(env, base, "F_sol_sound", ("sound", "sol"), 0.0005, t0=4.50013, t_end=4.6, t_from=4.4)
     assert delay == pytest.approx(DELAYS_S["ankle"], abs=1e-4)
 
 
@@ -177,7 +180,8 @@ def test_the_reflexes_write_every_muscles_excitation_each_step(env):
     env.step(np.zeros(env.action_space.shape, dtype=np.float32))
     p = env.sim.state.p
     ctrl = env.sim.neural
-    u = [p[ctrl.i_u[k]] for k in MUSCLES]
+    u = [p[ctrl.i_u[k]] for k in ctrl.muscles]
+    assert len(u) == 10
     assert all(0.01 <= v <= 1.0 for v in u)
     assert p[ctrl.i_u[("sound", "sol")]] > 0.01  # standing on the sound foot: SOL's force feedback
 
@@ -202,6 +206,62 @@ def test_the_reflexes_write_every_muscles_excitation_each_step(env):
     ({"model": "amputee_walker_muscle", "action_mode": "body"}, "is driven by its muscles"),
 ])
 def test_a_person_that_does_not_fit_the_env_is_refused_naming_it(kwargs, fragment):
+    from amputee_gym.env.trunk_walk import AmputeeWalkTrunkEnv
+
+    with pytest.raises(ValueError) as e:
+        AmputeeWalkTrunkEnv(**kwargs)
+    assert fragment in str(e.value), str(e.value)
+
+
+def test_a_zero_residual_walks_as_the_damping_mode_bit_for_bit():
+    from amputee_gym.env.trunk_walk import AmputeeWalkTrunkEnv
+
+    a = AmputeeWalkTrunkEnv(model="amputee_walker_muscle", action_mode="excitations_residual+damping")
+    b = AmputeeWalkTrunkEnv(model="amputee_walker_muscle", action_mode="damping")
+    a.reset(seed=4)
+    b.reset(seed=4)
+    act = np.zeros(a.action_space.shape, dtype=np.float32)
+    act[-2:] = (0.4, -0.6)
+    for _ in range(10):
+        a.step(act)
+        b.step(act[-2:])
+    assert np.array_equal(a.sim.state.z, b.sim.state.z) and np.array_equal(a.sim.state.p, b.sim.state.p)
+
+
+def test_a_residual_adds_its_reach_to_a_law_before_the_clip(env):
+    """A residual entry of a on a muscle adds a · residual_fraction to its law's
+    excitation; the sum is clipped to [0.01, 1]."""
+    from amputee_gym.env.trunk_walk import AmputeeWalkTrunkEnv
+
+    r = AmputeeWalkTrunkEnv(model="amputee_walker_muscle", action_mode="excitations_residual",
+                            residual_fraction=0.1)
+    ctrl = ReflexController(r.model, r.cs)
+    d = {name: 0.0 for name in ctrl.index}
+    d.update(load_sound=1.0, F_sol_sound=0.5, l_ta_sound=0.5, l_hfl_sound=0.5, l_ham_sound=0.5,
+             l_hfl_prosthetic=0.5, l_ham_prosthetic=0.5)
+    stance, takeoff = {"sound": True, "prosthetic": False}, {"sound": 0.0, "prosthetic": 0.0}
+    plain = ctrl.laws(d, stance, takeoff)
+    a = np.zeros(r.action_space.shape)
+    names = r.actions.names
+    a[names.index("residual.sol_sound")], a[names.index("residual.ta_sound")] = 1.0, -1.0
+    r.actions.apply(a.tolist(), r.sim.state.p if r.sim.state is not None else r.cs.default_params(None))
+    ctrl.residual = r._residual.residual
+    with_residual = ctrl.laws(d, stance, takeoff)
+    assert with_residual[("sound", "sol")] == pytest.approx(plain[("sound", "sol")] + 0.1)  # 0.61 + 0.1
+    assert with_residual[("sound", "ta")] == 0.01  # the law's 0.01 less 0.1, clipped
+    assert all(with_residual[k] == plain[k] for k in plain if k not in (("sound", "sol"), ("sound", "ta")))
+
+
+@pytest.mark.parametrize("kwargs, fragment", [
+    ({"model": "amputee_walker_muscle", "action_mode": "excitations_residual", "residual_fraction": {"sol": 0.2}},
+     "in action_mode='excitations_residual' give one number in (0, 1]"),
+    ({"model": "amputee_walker_muscle", "action_mode": "excitations_residual", "residual_fraction": 1.5},
+     "must be a number in (0, 1]"),
+    ({"model": "amputee_walker_muscle", "action_mode": "excitations", "residual_fraction": 0.2},
+     "applies to action_mode='body_residual' and the"),
+    ({"action_mode": "excitations_residual"}, "names no muscles in its walker map"),
+])
+def test_a_residual_that_does_not_fit_is_refused_naming_it(kwargs, fragment):
     from amputee_gym.env.trunk_walk import AmputeeWalkTrunkEnv
 
     with pytest.raises(ValueError) as e:

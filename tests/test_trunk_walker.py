@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 
 import amputee_gym  # noqa: F401  (registers the envs)
-from amputee_gym.env.excitations import EXCITATION_MODES
+from amputee_gym.env.excitations import EXCITATION_MODES, EXCITATION_RESIDUAL_MODES
 from amputee_gym.env.muscles import TRUNK_ACTION_MODES
 from amputee_gym.env.trunk_walk import AmputeeWalkTrunkEnv
 
@@ -91,7 +91,7 @@ def test_env_checkers_pass_in_every_action_mode(mode):
     from gymnasium.utils.env_checker import check_env as gym_check
     from stable_baselines3.common.env_checker import check_env as sb3_check
 
-    model = "amputee_walker_muscle" if mode in EXCITATION_MODES else "amputee_walker_trunk"
+    model = "amputee_walker_muscle" if mode in EXCITATION_MODES + EXCITATION_RESIDUAL_MODES else "amputee_walker_trunk"
     env = AmputeeWalkTrunkEnv(action_mode=mode, model=model)
     gym_check(env, skip_render_check=True)
     sb3_check(AmputeeWalkTrunkEnv(action_mode=mode, model=model), warn=True)

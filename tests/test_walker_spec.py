@@ -173,14 +173,19 @@ def _kneed():
     ],
 )
 def test_walker_errors_name_the_file_the_field_and_what_is_valid(tmp_path, mutate, message):
-    d = _kneed()
+    _assert_refused(tmp_path, _kneed(), mutate, message)
+
+
+def _assert_refused(tmp_path, d: dict, mutate, message: str) -> None:
+    """The model file ``d`` after ``mutate`` is refused, the error naming the file and
+    containing ``message``."""
     mutate(d)
     path = tmp_path / "bad.yaml"
     path.write_text(yaml.safe_dump(d, sort_keys=False))
     with pytest.raises(ModelError) as exc:
         load_model(path)
     assert str(exc.value).startswith(f"{path}: ")
-    assert message in str(exc.value)
+    assert message in str(exc.value), str(exc.value)
 
 
 def test_a_leg_label_needs_a_walker_leg(tmp_path):
@@ -419,3 +424,32 @@ def test_a_fall_check_needs_a_walker():
     m = load_model("pendulum")
     with pytest.raises(ModelError, match=r"has no walker: section; a fall check needs"):
         FallCheck(m, compile_model(m), ENV_FALL_LIMITS)
+
+
+def _able():
+    return yaml.safe_load((MODELS / "able_walker_muscle.yaml").read_text())
+
+
+@pytest.mark.parametrize("mutate, message", [
+    (lambda d: d["walker"]["legs"]["left"]["muscles"].update(quad="vas_left"),
+     "walker.legs.left.muscles: 'quad' is not a muscle role; roles are ['gas', 'glu', 'ham', 'hfl', 'sol', 'ta', "
+     "'vas']"),
+    (lambda d: d["walker"]["legs"]["left"]["muscles"].update(vas="knee_left"),
+     "walker.legs.left.muscles.vas: 'knee_left' is not a muscle element (type M or MD); muscle elements are"),
+    (lambda d: d["walker"]["legs"]["left"]["muscles"].update(vas="vas_right"),
+     "walker.legs.left.muscles.vas: 'vas_right' is listed in the leg of foot 'right' too"),
+    (lambda d: d["walker"]["legs"]["left"].update(muscles=["vas_left"]),
+     "walker.legs.left.muscles: expected a mapping of muscle role -> muscle element name"),
+])
+def test_a_legs_muscle_map_names_the_role_and_the_muscle_at_fault(tmp_path, mutate, message):
+    _assert_refused(tmp_path, _able(), mutate, message)
+
+
+def test_the_muscle_walkers_legs_name_their_muscles():
+    amputee, able = load_model("amputee_walker_muscle").walker, load_model("able_walker_muscle").walker
+    assert dict(amputee.leg("sound").muscles) == {r: f"{r}_sound" for r in ("sol", "ta", "gas", "vas", "ham", "glu",
+                                                                               "hfl")}
+    assert dict(amputee.leg("prosthetic").muscles) == {r: f"{r}_residual" for r in ("glu", "hfl", "ham")}
+    for side in ("right", "left"):
+        assert dict(able.leg(side).muscles) == {r: f"{r}_{side}" for r in ("sol", "ta", "gas", "vas", "ham", "glu",
+                                                                            "hfl")}

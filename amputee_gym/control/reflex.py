@@ -31,10 +31,14 @@ swing:
 - GLU, HAM: u = p + G F (force feedback); TA: as in stance without SOL's inhibition; SOL,
   GAS, VAS: their pre-stimulation.
 
-The residual thigh's GLU, HAM and HFL follow the same hip laws on the prosthetic leg's load.
-The prosthetic knee is passive, so its stance needs the hip's extension: in prosthetic stance
-the residual GLU and HAM get ``knee_lock`` × the leg's load on top (the passive knee's rule;
-Thatte & Geyer's knee was powered, so their laws have none). Its value is tuned.
+The laws run on each leg the walker map (``walker.legs.*.muscles``) gives muscles: on both
+legs of the able-bodied twin (``able_walker_muscle``), and on the amputee
+(``amputee_walker_muscle``) all of them on the sound leg and the hip's on the residual thigh,
+whose GLU, HAM and HFL follow the same hip laws on the prosthetic leg's load. The prosthetic
+knee is passive, so its stance needs the hip's extension: in its stance a leg with the hip's
+muscles only gets ``knee_lock`` × the leg's load on top in GLU and HAM (the passive knee's
+rule; Thatte & Geyer's knee was powered, so their laws have none). Its value is tuned. The
+knee's angle is its flexion from straight, the thigh's angle less the shank's.
 
 The controller's state (the delay line, each leg's phase and take-off lean) is the
 simulator state's ``neural`` array, so that saving and restoring an episode continues bit
@@ -53,7 +57,6 @@ from ..finite import is_number
 
 if TYPE_CHECKING:
     from ..equations.compiled import CompiledSystem
-    from ..env.trunk_body import TrunkBody
     from ..model.model import Model
     from ..solver.state import State
 
@@ -72,22 +75,18 @@ MAX_GAIN = 1e4
 #: the force-length curve's width (Geyer & Herr 2010; ``muscle.curves``' w), for TA's offset
 _W = 0.56
 
-#: the sensory signals, each with its joint level (so its delay)
-SIGNALS = (
-    ("F_sol", "ankle"), ("F_gas", "ankle"), ("l_ta", "ankle"),
-    ("F_vas", "knee"), ("knee", "knee"), ("knee_rate", "knee"),
-    ("lean", "hip"), ("lean_rate", "hip"), ("load_sound", "hip"), ("load_prosthetic", "hip"),
-    ("x_sound", "hip"), ("x_prosthetic", "hip"),
-    ("F_glu_sound", "hip"), ("F_ham_sound", "hip"), ("l_hfl_sound", "hip"), ("l_ham_sound", "hip"),
-    ("F_glu_prosthetic", "hip"), ("F_ham_prosthetic", "hip"), ("l_hfl_prosthetic", "hip"),
-    ("l_ham_prosthetic", "hip"),
-)
-_S = {name: k for k, (name, _) in enumerate(SIGNALS)}
-#: the muscle elements the laws drive, by (side, muscle)
-MUSCLES = {("sound", "sol"): "sol_sound", ("sound", "ta"): "ta_sound", ("sound", "gas"): "gas_sound",
-           ("sound", "vas"): "vas_sound", ("sound", "ham"): "ham_sound", ("sound", "glu"): "glu_sound",
-           ("sound", "hfl"): "hfl_sound", ("prosthetic", "glu"): "glu_residual",
-           ("prosthetic", "hfl"): "hfl_residual", ("prosthetic", "ham"): "ham_residual"}
+#: the roles of a leg's muscles that the laws drive: every leg needs the hip's, a leg
+#: with a knee and an ankle of its own (a "full" leg) all seven (``walker.legs.*.muscles``)
+HIP_ROLES = ("glu", "ham", "hfl")
+FULL_ROLES = ("sol", "ta", "gas", "vas") + HIP_ROLES
+
+
+def leg_signals(label: str, full: bool) -> tuple[tuple[str, str], ...]:
+    """The sensory signals of leg ``label``, each with its joint level (so its delay)."""
+    own = ((f"F_sol_{label}", "ankle"), (f"F_gas_{label}", "ankle"), (f"l_ta_{label}", "ankle"),
+           (f"F_vas_{label}", "knee"), (f"knee_{label}", "knee"), (f"knee_rate_{label}", "knee")) if full else ()
+    return own + ((f"load_{label}", "hip"), (f"x_{label}", "hip"), (f"F_glu_{label}", "hip"),
+                  (f"F_ham_{label}", "hip"), (f"l_hfl_{label}", "hip"), (f"l_ham_{label}", "hip"))
 
 
 @dataclass(frozen=True)
@@ -205,41 +204,74 @@ class DelayLine:
 
 class ReflexController:
     """The reflex laws of the module's docstring on a muscle walker's compiled system ``cs``
-    (its ``model`` and the env's ``body``), with ``gains``. The simulator calls
-    :meth:`advance` after each solver step."""
+    (of ``model``, whose walker map names each leg's muscles and contacts), with ``gains``.
+    A walker has two legs; a leg with all seven of :data:`FULL_ROLES` gets the ankle's and
+    knee's laws, a leg with the hip's three only (a residual thigh over a passive knee) the
+    hip's and ``knee_lock``. The simulator calls :meth:`advance` after each solver step."""
 
-    def __init__(self, model: "Model", cs: "CompiledSystem", body: "TrunkBody", gains: ReflexGains | None = None,
+    def __init__(self, model: "Model", cs: "CompiledSystem", gains: ReflexGains | None = None,
                  body_weight_N: float | None = None):
-        names = {el.name: el for el in model.elements if getattr(el, "MUSCLE", False)}
-        missing = sorted(set(MUSCLES.values()) - set(names))
-        if missing:
-            raise ValueError(f"the reflex person needs the muscles {missing}, which model {model.name!r} lacks")
+        w = model.walker
+        if w is None or len(w.legs) != 2:
+            raise ValueError(f"the reflex person walks a walker of two legs; model {model.name!r} has "
+                             f"{0 if w is None else len(w.legs)}")
         self.gains = gains or ReflexGains()
+        elements = {el.name: el for el in model.elements}
+        #: the legs' labels, and which of them have a knee and an ankle of their own
+        self.legs = tuple(leg.label for leg in w.legs)
+        self.full = {}
+        #: (leg, role) -> the muscle element the laws drive
+        self.muscles: dict[tuple[str, str], str] = {}
+        for leg in w.legs:
+            have = dict(leg.muscles)
+            full = set(FULL_ROLES) <= set(have)
+            need = FULL_ROLES if full or set(have) & {"sol", "ta", "gas", "vas"} else HIP_ROLES
+            missing = sorted(set(need) - set(have))
+            if missing:
+                raise ValueError(f"the reflex person needs the muscles {missing} of leg {leg.label!r}, which model "
+                                 f"{model.name!r}'s walker map (walker.legs.*.muscles) does not name")
+            self.full[leg.label] = full
+            self.muscles.update({(leg.label, r): have[r] for r in need})
+        #: the sensory signals, in the order of a sample, each with its joint level
+        self.signals = (("lean", "hip"), ("lean_rate", "hip")) + tuple(
+            sig for leg in self.legs for sig in leg_signals(leg, self.full[leg]))
+        #: signal name -> its place in a sample
+        self.index = {name: k for k, (name, _) in enumerate(self.signals)}
         L = cs.aux_layout
-        self.i_u = {k: cs.param(f"{n}.excitation") for k, n in MUSCLES.items()}
-        self.i_l = {k: cs.param(f"{n}.fiber_length") for k, n in MUSCLES.items()}
-        self.a_force = {k: L.index(f"{n}.tendon_force") for k, n in MUSCLES.items()}
-        self.f_max = {k: float(names[n].max_isometric_force) for k, n in MUSCLES.items()}
-        self.l_opt = {k: float(names[n].optimal_fiber_length) for k, n in MUSCLES.items()}
+        self.i_u = {k: cs.param(f"{n}.excitation") for k, n in self.muscles.items()}
+        self.i_l = {k: cs.param(f"{n}.fiber_length") for k, n in self.muscles.items()}
+        self.a_force = {k: L.index(f"{n}.tendon_force") for k, n in self.muscles.items()}
+        self.f_max = {k: float(elements[n].max_isometric_force) for k, n in self.muscles.items()}
+        self.l_opt = {k: float(elements[n].optimal_fiber_length) for k, n in self.muscles.items()}
         #: the weight [N] that normalises the legs' loads: the episode's (the env sets it
         #: at each reset and restore, after its body draws)
         self.body_weight_N = float(body_weight_N) if body_weight_N is not None else float(
             sum(el.m for el in model.elements if getattr(el, "m", None)) * model.gravity)
-        self.cs, self.body = cs, body
-        self.knee_angle = body.joint_angle["knee_sound"]
-        self.knee_rate = body.joint_rate["knee_sound"]
-        self.knee_standing = float(body.standing["knee_sound"])
-        self.line = DelayLine(len(SIGNALS))
-        #: the state array: the delay line, then per leg (sound, prosthetic) its stance
-        #: flag and its lean at take-off [rad]
-        self.size = self.line.size + 4
-        self._cols = {level: np.array([k for k, (_, lv) in enumerate(SIGNALS) if lv == level], dtype=np.intp)
+        self.cs = cs
+        #: the q index of the trunk's angle from the vertical (+ backward)
+        self.trunk_angle = cs.index(model.element(w.part("trunk")).nodes[1], "theta")
+        #: per full leg, the q indices of its thigh's and shank's angles (the knee's flexion
+        #: is their difference)
+        self.knee = {leg.label: (cs.index(elements[leg.thigh].nodes[1], "theta"),
+                                 cs.index(elements[leg.shank].nodes[1], "theta"))
+                     for leg in w.legs if self.full[leg.label]}
+        #: per leg, its contacts' aux indices of their normal forces and q indices of their x
+        self.normal_force = {leg.label: [L.index(f"{c}.normal_force") for c in leg.contacts] for leg in w.legs}
+        self.contact_x = {leg.label: [cs.index(elements[c].nodes[0], "x") for c in leg.contacts] for leg in w.legs}
+        self.line = DelayLine(len(self.signals))
+        #: the state array: the delay line, then per leg its stance flag and its lean at
+        #: take-off [rad]
+        self.size = self.line.size + 2 * len(self.legs)
+        self._cols = {level: np.array([k for k, (_, lv) in enumerate(self.signals) if lv == level], dtype=np.intp)
                       for level in DELAYS_S}
+        #: an excitation added to each muscle's law (by element name; an env's
+        #: ``excitations_residual`` action), before the clip to [U_MIN, U_MAX]
+        self.residual: dict[str, float] = {}
 
     @classmethod
-    def for_env(cls, model: "Model", cs: "CompiledSystem", body: "TrunkBody", gains: dict | None) -> "ReflexController":
+    def for_env(cls, model: "Model", cs: "CompiledSystem", gains: dict | None) -> "ReflexController":
         """The controller of an env's person (``gains``: a mapping over the defaults, or None)."""
-        return cls(model, cs, body, ReflexGains.from_mapping(dict(gains or {})))
+        return cls(model, cs, ReflexGains.from_mapping(dict(gains or {})))
 
     def check(self, neural: object, what: str) -> None:
         """Refuse a state's ``neural`` array that this controller did not write: None is
@@ -262,29 +294,31 @@ class ReflexController:
 
     # ---- sensing ------------------------------------------------------------------------
     def sense(self, s: "State", aux: dict) -> np.ndarray:
-        """The sensory signals at ``s`` (its kernel outputs ``aux``), in :data:`SIGNALS`' order."""
+        """The sensory signals at ``s`` (its kernel outputs ``aux``), in :attr:`signals`' order."""
         raw, q, qd = aux["raw"], aux["q"], aux["qd"]
-        body = self.body
-        x = np.empty(len(SIGNALS))
+        x = np.empty(len(self.signals))
+        S = self.index
 
-        def F(side, m):
-            return float(raw[self.a_force[(side, m)]]) / self.f_max[(side, m)]
+        def F(leg, m):
+            return float(raw[self.a_force[(leg, m)]]) / self.f_max[(leg, m)]
 
-        def lce(side, m):
-            return float(s.p[self.i_l[(side, m)]]) / self.l_opt[(side, m)]
+        def lce(leg, m):
+            return float(s.p[self.i_l[(leg, m)]]) / self.l_opt[(leg, m)]
 
-        x[_S["F_sol"]], x[_S["F_gas"]], x[_S["l_ta"]] = F("sound", "sol"), F("sound", "gas"), lce("sound", "ta")
-        x[_S["F_vas"]] = F("sound", "vas")
-        x[_S["knee"]] = float(raw[self.knee_angle]) - self.knee_standing
-        x[_S["knee_rate"]] = float(raw[self.knee_rate])
-        x[_S["lean"]] = -float(q[body.trunk_angle_index])
-        x[_S["lean_rate"]] = -float(qd[body.trunk_angle_index])
-        loads = body.foot_loads(raw)
-        for side in ("sound", "prosthetic"):
-            x[_S[f"load_{side}"]] = loads[side] / self.body_weight_N
-            x[_S[f"x_{side}"]] = float(np.mean([q[body.contact_x[c]] for c in body.contacts[side]]))
-            x[_S[f"F_glu_{side}"]], x[_S[f"F_ham_{side}"]] = F(side, "glu"), F(side, "ham")
-            x[_S[f"l_hfl_{side}"]], x[_S[f"l_ham_{side}"]] = lce(side, "hfl"), lce(side, "ham")
+        x[S["lean"]] = -float(q[self.trunk_angle])
+        x[S["lean_rate"]] = -float(qd[self.trunk_angle])
+        for leg in self.legs:
+            if self.full[leg]:
+                i, j = self.knee[leg]
+                x[S[f"F_sol_{leg}"]], x[S[f"F_gas_{leg}"]], x[S[f"l_ta_{leg}"]] = F(leg, "sol"), F(leg, "gas"), \
+                    lce(leg, "ta")
+                x[S[f"F_vas_{leg}"]] = F(leg, "vas")
+                x[S[f"knee_{leg}"]] = float(q[i] - q[j])
+                x[S[f"knee_rate_{leg}"]] = float(qd[i] - qd[j])
+            x[S[f"load_{leg}"]] = sum(float(raw[k]) for k in self.normal_force[leg]) / self.body_weight_N
+            x[S[f"x_{leg}"]] = float(np.mean([q[k] for k in self.contact_x[leg]]))
+            x[S[f"F_glu_{leg}"]], x[S[f"F_ham_{leg}"]] = F(leg, "glu"), F(leg, "ham")
+            x[S[f"l_hfl_{leg}"]], x[S[f"l_ham_{leg}"]] = lce(leg, "hfl"), lce(leg, "ham")
         return x
 
     # ---- the laws -----------------------------------------------------------------------
@@ -293,49 +327,54 @@ class ReflexController:
         out = {}
         for level, cols in self._cols.items():
             vals = self.line.at(line, t - DELAYS_S[level], cols)
-            out.update({SIGNALS[c][0]: float(v) for c, v in zip(cols, vals)})
+            out.update({self.signals[c][0]: float(v) for c, v in zip(cols, vals)})
         return out
 
     def laws(self, d: dict[str, float], stance: dict[str, bool], lean_takeoff: dict[str, float]) -> dict:
-        """Each muscle's excitation (keyed as :data:`MUSCLES`) from the delayed signals ``d``,
+        """Each muscle's excitation (keyed as :attr:`muscles`) from the delayed signals ``d``,
         each leg's phase and its lean at take-off."""
         g = self.gains
         pos = lambda v: v if v > 0.0 else 0.0  # noqa: E731
         u = {}
-        double = stance["sound"] and stance["prosthetic"]
+        double = all(stance.values())
         pd = g.kp_trunk * (d["lean"] - g.lean_ref_rad) + g.kd_trunk * d["lean_rate"]
-        for side, other in (("sound", "prosthetic"), ("prosthetic", "sound")):
-            trailing = double and d[f"x_{side}"] < d[f"x_{other}"]
-            if stance[side]:
-                load = g.k_bw * d[f"load_{side}"]
+        a, b = self.legs
+        for leg, other in ((a, b), (b, a)):
+            trailing = double and d[f"x_{leg}"] < d[f"x_{other}"]
+            if stance[leg]:
+                load = g.k_bw * d[f"load_{leg}"]
                 glu = g.p_hip_stance + g.K_glu * pos(pd) * load
                 ham = g.p_hip_stance + g.K_ham * pos(pd) * load
                 hfl = g.p_hip_stance + g.K_hfl * pos(-pd) * load
                 if trailing:
                     glu -= g.delta_s
                     hfl += g.delta_s
-                if side == "prosthetic":
-                    glu += g.knee_lock * d["load_prosthetic"]
-                    ham += g.knee_lock * d["load_prosthetic"]
+                if not self.full[leg]:
+                    glu += g.knee_lock * d[f"load_{leg}"]
+                    ham += g.knee_lock * d[f"load_{leg}"]
             else:
-                hfl = (g.p_hfl_swing + g.k_lean * (lean_takeoff[side] - g.lean_ref_rad)
-                       + g.G_hfl * pos(d[f"l_hfl_{side}"] - g.l_off_hfl) - g.G_ham_hfl * pos(d[f"l_ham_{side}"] - g.l_off_ham))
-                glu = g.p_glu_swing + g.G_glu_swing * d[f"F_glu_{side}"]
-                ham = g.p_ham_swing + g.G_ham_swing * d[f"F_ham_{side}"]
-            u[(side, "glu")], u[(side, "ham")], u[(side, "hfl")] = glu, ham, hfl
-        ta_length = g.G_ta * pos(d["l_ta"] - g.l_off_ta)
-        if stance["sound"]:
-            u[("sound", "sol")] = g.p_sol + g.G_sol * d["F_sol"]
-            u[("sound", "gas")] = g.p_gas + g.G_gas * d["F_gas"]
-            u[("sound", "ta")] = g.p_ta + ta_length - g.G_sol_ta * d["F_sol"]
-            overext = pos(g.knee_off_rad - d["knee"]) if d["knee_rate"] < 0.0 else 0.0
-            vas = g.p_vas + g.G_vas * d["F_vas"] - g.k_knee_overext * overext
-            if double and d["x_sound"] < d["x_prosthetic"]:
-                vas -= g.k_bw * d["load_prosthetic"]
-            u[("sound", "vas")] = vas
-        else:
-            u[("sound", "sol")], u[("sound", "gas")], u[("sound", "vas")] = g.p_sol, g.p_gas, g.p_vas
-            u[("sound", "ta")] = g.p_ta + ta_length
+                hfl = (g.p_hfl_swing + g.k_lean * (lean_takeoff[leg] - g.lean_ref_rad)
+                       + g.G_hfl * pos(d[f"l_hfl_{leg}"] - g.l_off_hfl) - g.G_ham_hfl * pos(d[f"l_ham_{leg}"] - g.l_off_ham))
+                glu = g.p_glu_swing + g.G_glu_swing * d[f"F_glu_{leg}"]
+                ham = g.p_ham_swing + g.G_ham_swing * d[f"F_ham_{leg}"]
+            u[(leg, "glu")], u[(leg, "ham")], u[(leg, "hfl")] = glu, ham, hfl
+            if not self.full[leg]:
+                continue
+            ta_length = g.G_ta * pos(d[f"l_ta_{leg}"] - g.l_off_ta)
+            if stance[leg]:
+                u[(leg, "sol")] = g.p_sol + g.G_sol * d[f"F_sol_{leg}"]
+                u[(leg, "gas")] = g.p_gas + g.G_gas * d[f"F_gas_{leg}"]
+                u[(leg, "ta")] = g.p_ta + ta_length - g.G_sol_ta * d[f"F_sol_{leg}"]
+                overext = pos(g.knee_off_rad - d[f"knee_{leg}"]) if d[f"knee_rate_{leg}"] < 0.0 else 0.0
+                vas = g.p_vas + g.G_vas * d[f"F_vas_{leg}"] - g.k_knee_overext * overext
+                if trailing:
+                    vas -= g.k_bw * d[f"load_{other}"]
+                u[(leg, "vas")] = vas
+            else:
+                u[(leg, "sol")], u[(leg, "gas")], u[(leg, "vas")] = g.p_sol, g.p_gas, g.p_vas
+                u[(leg, "ta")] = g.p_ta + ta_length
+        if self.residual:
+            u = {k: v + self.residual.get(self.muscles[k], 0.0) for k, v in u.items()}
         return {k: (min(v, U_MAX) if v >= U_MIN else U_MIN) for k, v in u.items()}  # NaN -> U_MIN
 
     # ---- the step -----------------------------------------------------------------------
@@ -346,19 +385,20 @@ class ReflexController:
         n = self.line.size
         if s.neural is None or len(s.neural) != self.size:
             line = self.line.start(s.t, x)
-            flags = np.array([x[_S["load_sound"]] > STANCE_LOAD_BW, x[_S["lean"]],
-                              x[_S["load_prosthetic"]] > STANCE_LOAD_BW, x[_S["lean"]]], dtype=float)
+            flags = np.array([v for leg in self.legs
+                              for v in (x[self.index[f"load_{leg}"]] > STANCE_LOAD_BW, x[self.index["lean"]])],
+                             dtype=float)
         else:
             line = self.line.push(s.neural[:n], s.t, x)
             flags = s.neural[n:].copy()
         d = self.delayed(line, s.t)
         stance, takeoff = {}, {}
-        for k, side in enumerate(("sound", "prosthetic")):
-            now = d[f"load_{side}"] > STANCE_LOAD_BW
+        for k, leg in enumerate(self.legs):
+            now = d[f"load_{leg}"] > STANCE_LOAD_BW
             if flags[2 * k] and not now:  # take-off: keep the lean
                 flags[2 * k + 1] = d["lean"]
             flags[2 * k] = float(now)
-            stance[side], takeoff[side] = now, float(flags[2 * k + 1])
+            stance[leg], takeoff[leg] = now, float(flags[2 * k + 1])
         u = self.laws(d, stance, takeoff)
         p = s.p.copy()
         for k, v in u.items():

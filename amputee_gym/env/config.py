@@ -27,7 +27,7 @@ from ..walkers.falls import FALL_HEIGHT, MAX_KNEE_FLEXION_RAD
 from .actions import ACTION_MODES
 from .conditions import check_push, check_target_speed
 from .checks import check_action_noise, check_damping_bounds, check_noise_scale, check_solver, check_timing, short
-from .excitations import EXCITATION_MODES
+from .excitations import EXCITATION_MODES, EXCITATION_RESIDUAL_MODES
 from .muscles import TRUNK_ACTION_MODES, check_residual_fraction
 from .rewards import resolve_weights
 from .sensing import OBSERVATIONS
@@ -165,8 +165,13 @@ def _sensing(v: Any) -> None:
         Sensing(v, names)  # the entries a noise mapping names are checked against the layout when the env is built
 
 
-#: the persons of the trunk env's damping mode: the torque walker's and the muscle walker's
-PERSONS = ("simbicon", "reflex")
+def persons() -> tuple[str, ...]:
+    """The persons of the trunk env's damping mode, as registered (``env/person.py``): the
+    scripted ones (the torque walker's), then those that run inside the step (the muscle
+    walker's)."""
+    from .person import NEURAL_PERSONS, PERSONS
+
+    return tuple(PERSONS) + tuple(n for n in NEURAL_PERSONS if n not in PERSONS)
 
 
 def _reflex_gains(v: Any) -> None:
@@ -179,7 +184,7 @@ def _reflex_gains(v: Any) -> None:
 
 
 def _residual_fraction(v: Any) -> None:
-    if v is not None:
+    if v is not None and not isinstance(v, Mapping):  # a mapping's muscles depend on the mode (_check_together)
         check_residual_fraction(v)
 
 
@@ -254,7 +259,8 @@ class AmputeeWalkTrunkConfig:
                                                   "person", "reflex_gains")
 
     action_mode: str = arg("body", "", "what the action sets (muscles.py): hips, body, body+damping, *_targets, "
-                           "body_pd, damping, body_residual; a muscle walker's " + ", ".join(EXCITATION_MODES),
+                           "body_pd, damping, body_residual; a muscle walker's " + ", ".join(EXCITATION_MODES + ("damping",)
+                                                                                     + EXCITATION_RESIDUAL_MODES),
                            _one_of("action_mode", lambda: tuple(TRUNK_ACTION_MODES)))
     terrain: Any = arg(None, "", "a Terrain, a mapping drawn per episode (terrain_draw.py), or None (level)",
                        _terrain)
@@ -288,10 +294,11 @@ class AmputeeWalkTrunkConfig:
                            "otherwise", _observation)
     sensing: Any = arg(None, "", "{noise_std, latency_steps}: noise and delay on the observation",
                        _sensing, mapping=True)
-    residual_fraction: Any = arg(None, "1", "body_residual only: each muscle's reach, a fraction of its limits",
+    residual_fraction: Any = arg(None, "1", "body_residual: each muscle's reach, a fraction of its limits; the "
+                                 "excitations_residual modes: the excitation a residual entry of ±1 adds (0.3)",
                                  _residual_fraction)
     person: Any = arg(None, "", "the person who walks in the damping mode: simbicon (the torque walker's) or reflex "
-                      "(the muscle walker's, control/reflex.py); None: the model's", _one_of("person", lambda: PERSONS,
+                      "(the muscle walker's, control/reflex.py); None: the model's", _one_of("person", persons,
                                                                                           True))
     reflex_gains: Any = arg(None, "", "the reflex person's gains over its defaults (ReflexGains), {name: value}",
                             _reflex_gains, mapping=True)
@@ -370,14 +377,22 @@ def _check_together(cls: type, given: dict[str, Any]) -> None:
     if "target_speed_m_s" in given and weights.get("speed_tracking", 0.0) != 0.0 and given["target_speed_m_s"] is None:
         raise ValueError("reward_weights['speed_tracking'] needs a commanded speed: give target_speed_m_s (a speed "
                          "in m/s or a (low, high) range)")
-    if given.get("person") is not None and given["action_mode"] not in ("damping", "body_residual"):
-        raise ValueError(f"person={short(given['person'])} walks in the modes ('damping', 'body_residual'), not "
+    person_modes = ("damping", "body_residual") + EXCITATION_RESIDUAL_MODES
+    if given.get("person") is not None and given["action_mode"] not in person_modes:
+        raise ValueError(f"person={short(given['person'])} walks in the modes {person_modes}, not "
                          f"action_mode={given['action_mode']!r}; leave it None")
     if given.get("reflex_gains") is not None and given.get("person") == "simbicon":
         raise ValueError("reflex_gains applies to person='reflex' only; leave it None")
-    if given.get("residual_fraction") is not None and given["action_mode"] != "body_residual":
-        raise ValueError(f"residual_fraction={short(given['residual_fraction'])} applies to "
-                         f"action_mode='body_residual' only, not {given['action_mode']!r}; leave it None")
+    fraction = given.get("residual_fraction")
+    if fraction is not None and given["action_mode"] not in ("body_residual",) + EXCITATION_RESIDUAL_MODES:
+        raise ValueError(f"residual_fraction={short(fraction)} applies to action_mode='body_residual' and the "
+                         f"{EXCITATION_RESIDUAL_MODES} modes only, not {given['action_mode']!r}; leave it None")
+    if fraction is not None and given["action_mode"] == "body_residual":
+        check_residual_fraction(fraction)
+    if fraction is not None and given["action_mode"] in EXCITATION_RESIDUAL_MODES and not (
+            is_number(fraction) and 0.0 < fraction <= 1.0):
+        raise ValueError(f"residual_fraction={short(fraction)}: in action_mode={given['action_mode']!r} give one "
+                         "number in (0, 1], the excitation a residual entry of ±1 adds to every muscle's")
 
 
 def argument_table(env_id: str) -> str:

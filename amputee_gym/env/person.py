@@ -30,7 +30,7 @@ def register_person(name: str, factory: Callable[[], Any]) -> None:
     PERSONS[name] = factory
 
 
-#: person name -> (a function ``(model, cs, body, gains) -> controller`` that makes a person
+#: person name -> (a function ``(model, cs, gains) -> controller`` that makes a person
 #: who runs inside the solver's step, as the simulator's ``neural`` controller; a function
 #: that checks a mapping of its gains, raising ValueError)
 NEURAL_PERSONS: dict[str, tuple[Callable[..., Any], Callable[[Any], None]]] = {}

@@ -36,7 +36,7 @@ from .conditions import PushPoint, TrunkDraws, push_plan_dict
 from .config import AmputeeWalkTrunkConfig, checked_arguments
 from .checks import check_common, check_timing, short as _short
 from .core import EpisodeState, WalkerEnvCore
-from .excitations import EXCITATION_MODES, MuscleReadout, muscle_elements
+from .excitations import EXCITATION_MODES, EXCITATION_RESIDUAL_MODES, ExcitationResidual, MuscleReadout, muscle_elements
 from .muscles import PERSON_MODES, RESIDUAL_FRACTION, TRUNK_ACTION_MODES, check_residual_fraction, standing_angles
 from .person import PersonDrive, neural_person
 from .randomization import Randomization
@@ -146,13 +146,15 @@ class AmputeeWalkTrunkEnv(WalkerEnvCore):
         muscled = bool(muscle_elements(self.model))
         #: who walks in the damping mode: the scripted SIMBICON person on the torque walker,
         #: the reflex person (control/reflex.py) on the muscle walker; None in other modes
-        self.person = (person or ("reflex" if muscled else "simbicon")) if action_mode in PERSON_MODES else None
-        if person is not None and action_mode not in PERSON_MODES:
-            raise ValueError(f"person={person!r} walks in the modes {PERSON_MODES}, not action_mode={action_mode!r}; "
+        person_modes = PERSON_MODES + EXCITATION_RESIDUAL_MODES
+        self.person = (person or ("reflex" if muscled else "simbicon")) if action_mode in person_modes else None
+        if person is not None and action_mode not in person_modes:
+            raise ValueError(f"person={person!r} walks in the modes {person_modes}, not action_mode={action_mode!r}; "
                              "leave it None")
-        if muscled and action_mode not in EXCITATION_MODES + ("damping",):
+        muscle_modes = EXCITATION_MODES + ("damping",) + EXCITATION_RESIDUAL_MODES
+        if muscled and action_mode not in muscle_modes:
             raise ValueError(f"action_mode={action_mode!r}: model {self.model.name!r} is driven by its muscles; "
-                             f"valid: {EXCITATION_MODES + ('damping',)} (damping: the reflex person walks)")
+                             f"valid: {muscle_modes} (damping and the residual modes: the reflex person walks)")
         if self.person is not None and (self.person == "reflex") != muscled:
             raise ValueError(f"person={self.person!r} needs " + ("a muscle walker (model='amputee_walker_muscle')"
                              if self.person == "reflex" else f"the torque walker; model {self.model.name!r} has "
@@ -176,14 +178,19 @@ class AmputeeWalkTrunkEnv(WalkerEnvCore):
         self.standing = standing_angles(self.model, self.cs, b.p, b.z, b.zd)
         self.action_mode = action_mode
         #: the ``body_residual`` mode's reach per muscle, {role: fraction of its limits}
-        #: (read-only); None in other modes
+        #: (read-only); the excitations_residual modes' reach (the argument, None for the
+        #: default); None in other modes
         self.residual_fraction = (MappingProxyType(check_residual_fraction(
             RESIDUAL_FRACTION if residual_fraction is None else args["residual_fraction"]))
-            if action_mode == "body_residual" else None)
+            if action_mode == "body_residual" else residual_fraction if action_mode in EXCITATION_RESIDUAL_MODES
+            else None)
         self.actions = TRUNK_ACTION_MODES[action_mode](self.model, self.cs, {
             "standing": self.standing, "damping_bounds": damping_bounds,
             "residual_fraction": self.residual_fraction})
         self._action_sets_damping = self.actions.part(Damping) is not None
+        #: the excitations_residual modes' part, whose residual the reflex person adds; None in other modes
+        residual = self.actions.part(ExcitationResidual)
+        self._residual = residual[0] if residual is not None else None
         self.action_space = spaces.Box(-1.0, 1.0, shape=(self.actions.size,), dtype=np.float32)
         self.damping_bounds = damping_bounds
         self.hydraulics = hydraulic_elements(self.model)
@@ -204,7 +211,7 @@ class AmputeeWalkTrunkEnv(WalkerEnvCore):
         self._person = (PersonDrive(self.model, self.cs, self.standing, self.damping_bounds)
                         if self.person == "simbicon" else None)
         if self.person == "reflex":
-            self.sim.neural = neural_person("reflex")[0](self.model, self.cs, self.body, reflex_gains)
+            self.sim.neural = neural_person("reflex")[0](self.model, self.cs, reflex_gains)
             self.sim.neural.body_weight_N = self.draws.weight_N
         # a state is made under the person who walks, whether named or the model's, and
         # under the gains it walks with, whether given or its defaults
@@ -213,7 +220,7 @@ class AmputeeWalkTrunkEnv(WalkerEnvCore):
             self._kwargs["reflex_gains"] = self.sim.neural.gains.as_dict()
         self._push_point = None if self.push is None else PushPoint(self.model, self.cs)
         # a copy is rebuilt from these: the env's own, whatever the caller does to its mappings
-        if self.residual_fraction is not None:
+        if isinstance(self.residual_fraction, MappingProxyType):
             self._kwargs["residual_fraction"] = dict(self.residual_fraction)
         self._kwargs = copy.deepcopy(self._kwargs)
 
@@ -309,6 +316,7 @@ class AmputeeWalkTrunkEnv(WalkerEnvCore):
             self.sim.reset(self.sim.make_state(z, zd, p, base.active))
         if self.sim.neural is not None:
             self.sim.neural.body_weight_N = self.draws.weight_N
+            self.sim.neural.residual = {}
         if self.gait is not None:
             self.gait.reset_streams(self.sim.state)
         obs = self._true_obs()
@@ -338,6 +346,8 @@ class AmputeeWalkTrunkEnv(WalkerEnvCore):
         if self._person is not None:
             self._person.apply(self, p)
         self.actions.apply(a, p)
+        if self._residual is not None:  # held by the reflex person over the control step
+            self.sim.neural.residual = self._residual.residual
         if self.draws.values and self._action_sets_damping:
             self.randomization.scale_damping(self.draws.values, p)
         if self._push_point is not None:

@@ -19,7 +19,7 @@ import numpy as np
 
 from ..solver.samples import StepSamples, aux_channel
 from ..solver.state import State
-from .human_likeness import human_likeness
+from .human_likeness import able_bodied_likeness, human_likeness
 from .measures import TOE_OFF_FORCE_N, Energetics, GaitSamples, LegEvents, LegSamples, contact_from_force, gait_report
 from .walker import walker_sides
 
@@ -194,4 +194,10 @@ class ContactGaitTracker:
                 from .sheet import curve_likeness, joint_cycles
 
                 rep["human_likeness"].update(curve_likeness(joint_cycles(self, rep, mass)))
+        elif len(rep["sides"]) == 2 and not any(el.TYPE == "O" for el in m.elements):  # the able-bodied twin
+            rep["human_likeness"] = able_bodied_likeness(rep, rep["leg_length_m"], rep["body_weight_N"], m.gravity)
+            if kinetics:
+                from .sheet import able_bodied_curve_likeness, joint_cycles
+
+                rep["human_likeness"].update(able_bodied_curve_likeness(joint_cycles(self, rep, mass)))
         return rep

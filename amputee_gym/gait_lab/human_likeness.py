@@ -129,6 +129,36 @@ def human_likeness(report: dict, leg_length_m: float, body_weight_N: float,
     return out
 
 
+def relabel_sides(tree: Any, names: dict[str, str]) -> Any:
+    """``tree`` (a gait report, or a part of one) with its side keys renamed by ``names``
+    wherever a mapping is keyed by every one of them, and in its ``sides`` list."""
+    if isinstance(tree, dict):
+        keyed = set(names) <= set(tree)
+        return {(names.get(k, k) if keyed else k): (relabel_sides(v, names) if k != "sides" else
+                                                    [names.get(x, x) for x in v]) for k, v in tree.items()}
+    return tree
+
+
+def able_bodied_likeness(report: dict, leg_length_m: float, body_weight_N: float,
+                         gravity_m_s2: float = 9.81) -> dict[str, dict[str, Any]]:
+    """A two-legged walker without a prosthesis (the able-bodied twin) judged leg by leg
+    against the able-bodied, speed-matched rows of :func:`human_likeness` and the
+    clearance: each of its ``sides`` stands in for the intact side, its rows keyed with
+    the side's name in place of ``intact``; the speed once. The transfemoral rows (the
+    prosthetic limb's, the stance asymmetry) have no meaning here and are left out."""
+    sides = list(report.get("sides", []))
+    if len(sides) != 2:
+        raise ValueError(f"able_bodied_likeness: a report of two sides, got {sides}")
+    out: dict[str, dict[str, Any]] = {}
+    for side in sides:
+        other = sides[1 - sides.index(side)]
+        rows = human_likeness(relabel_sides(report, {side: "intact", other: "prosthetic"}), leg_length_m,
+                              body_weight_N, gravity_m_s2)
+        out["speed_m_s"] = rows["speed_m_s"]
+        out.update({k.replace("intact", side): v for k, v in rows.items() if "intact" in k and "prosthetic" not in k})
+    return out
+
+
 def summary(rows: dict[str, dict[str, Any]]) -> dict[str, int]:
     """How many measures lie inside, outside, and could not be judged."""
     vals = [r["inside"] for r in rows.values()]

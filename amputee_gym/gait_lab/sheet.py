@@ -21,6 +21,8 @@ nine-variable score.
 
 from __future__ import annotations
 
+import dataclasses
+
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -201,6 +203,17 @@ def curve_likeness(cycles: JointCycles) -> dict:
         v = (cycles.body_path or {}).get(key, float("nan"))
         out[key] = {"value": float(v), "low": float("nan"), "high": float("nan"), "unit": unit,
                     "source": "no reference read in its source", "reference": what, "inside": None}
+    return out
+
+
+def able_bodied_curve_likeness(cycles: JointCycles) -> dict:
+    """:func:`curve_likeness` of a walker of two intact legs (the able-bodied twin): its
+    curves per side, and each side's ankle push-off as ``peak_ankle_power_<side>_W_kg``."""
+    out = curve_likeness(cycles)
+    out.pop("peak_ankle_power_intact_W_kg")
+    for side in cycles.curves:
+        one = curve_likeness(dataclasses.replace(cycles, curves={"intact": cycles.curves[side]}))
+        out[f"peak_ankle_power_{side}_W_kg"] = one["peak_ankle_power_intact_W_kg"]
     return out
 
 

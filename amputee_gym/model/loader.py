@@ -405,8 +405,15 @@ def _walker(src: str, raw: Any, feet: Any, elements: list[Element], actuators: l
     for foot, segs in legs_raw.items():
         foot_s = str(foot) if isinstance(foot, (str, int, float)) and len(str(foot)) <= 100 else short_repr(foot)
         contacts: list[str] = []
+        muscles: dict = {}
         if isinstance(segs, dict):  # a leg whose foot touches the ground through contact elements
-            _check_keys(src, f"walker.legs.{foot_s}", segs, {"segments", "contacts"})
+            _check_keys(src, f"walker.legs.{foot_s}", segs, {"segments", "contacts", "muscles"})
+            muscles = segs.get("muscles", {})
+            if not isinstance(muscles, dict) or not all(isinstance(k, str) and isinstance(v, str)
+                                                        for k, v in muscles.items()):
+                raise ModelError(f"{src}: walker.legs.{foot_s}.muscles: expected a mapping of muscle role -> "
+                                 f"muscle element name, got {short_repr(muscles)}")
+            check_size(src, f"walker.legs.{foot_s}.muscles", muscles, MAX_ENTRIES)
             contacts = segs.get("contacts", [])
             if not isinstance(contacts, list) or not contacts or not all(isinstance(x, str) for x in contacts):
                 raise ModelError(f"{src}: walker.legs.{foot_s}.contacts: expected a list of the foot's contact "
@@ -417,7 +424,7 @@ def _walker(src: str, raw: Any, feet: Any, elements: list[Element], actuators: l
             raise ModelError(f"{src}: walker.legs.{foot_s}: expected a list of element names from thigh to foot "
                              f"(or {{segments: [...], contacts: [...]}}), got {short_repr(segs)}")
         check_size(src, f"walker.legs.{foot_s}", segs, MAX_ELEMENTS, "elements", "MAX_ELEMENTS")
-        legs.append(make_leg(labels.get(foot, foot_s), foot_s, segs, elements, contacts))
+        legs.append(make_leg(labels.get(foot, foot_s), foot_s, segs, elements, contacts, muscles))
     for foot, label in labels.items():
         if foot not in legs_raw:
             raise ModelError(f"{src}: feet: foot {short_repr(foot)} gives the leg label {label!r}, but walker.legs "

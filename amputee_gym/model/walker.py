@@ -36,6 +36,13 @@ PART_ROLES: dict[str, tuple[tuple[str, ...], int | None, str]] = {
               "frame and its axial load)"),
     "prosthetic_ankle_spring": (("K",), None, "the prosthetic foot's ankle spring (its angle, its stiffness)"),
 }
+#: the roles of a leg's ``muscles`` map (``walker.legs.<foot>.muscles``): Geyer & Herr's
+#: (2010) seven units, which the reflex person drives (element types M or MD)
+MUSCLE_ROLES: dict[str, str] = {
+    "sol": "soleus (ankle)", "ta": "tibialis anterior (ankle)", "gas": "gastrocnemius (ankle and knee)",
+    "vas": "vasti (knee)", "ham": "hamstrings (hip, and knee where the leg has one)", "glu": "glutei (hip)",
+    "hfl": "hip flexors (hip)",
+}
 #: the roles of ``walker.joint_actuators``: each joint's PD actuator (type P)
 JOINT_ACTUATOR_ROLES: dict[str, str] = {
     "hip_sound": "the sound hip's muscle",
@@ -65,6 +72,12 @@ class Leg:
     #: the foot's ground contact elements (G), heel first, for a foot with contact
     #: forces; empty for a point foot, whose foot is the pin ``foot``
     contacts: tuple[str, ...] = ()
+    #: (role, muscle element) pairs of the leg's muscles (:data:`MUSCLE_ROLES`)
+    muscles: tuple[tuple[str, str], ...] = ()
+
+    def muscle(self, role: str) -> str | None:
+        """The leg's muscle element for ``role`` (:data:`MUSCLE_ROLES`), or None where it has none."""
+        return dict(self.muscles).get(role)
 
     @property
     def thigh(self) -> str:
@@ -86,14 +99,14 @@ class Leg:
 
 
 def make_leg(label: str, foot: str, segments: tuple[str, ...] | list[str], elements: list[Element],
-             contacts: tuple[str, ...] | list[str] = ()) -> Leg:
+             contacts: tuple[str, ...] | list[str] = (), muscles: dict[str, str] | None = None) -> Leg:
     """A :class:`Leg` whose ``axis_segments`` are read from ``elements`` (names not
     among them are left for :meth:`Walker.validate` to report)."""
     by_name = {el.name: el for el in elements}
     segs = tuple(segments)
     return Leg(label=label, foot=foot, segments=segs,
                axis_segments=tuple(s for s in segs if s in by_name and is_axis_body(by_name[s])),
-               contacts=tuple(contacts))
+               contacts=tuple(contacts), muscles=tuple((muscles or {}).items()))
 
 
 def default_hip_node(elements: list[Element], trunk: str | None = None) -> str:
@@ -217,6 +230,18 @@ class Walker:
                     raise ModelError(f"{src}: {where}.contacts: {c!r} is listed in the leg of foot "
                                      f"{seen_segments[c]!r} too; each contact belongs to one foot")
                 seen_segments[c] = lg.foot
+            for role, name in lg.muscles:
+                if role not in MUSCLE_ROLES:
+                    raise ModelError(f"{src}: {where}.muscles: {short_repr(role)} is not a muscle role; roles are "
+                                     f"{sorted(MUSCLE_ROLES)}")
+                if name not in elements or not getattr(elements[name], "MUSCLE", False):
+                    muscles = sorted(e.name for e in model.elements if getattr(e, "MUSCLE", False))
+                    raise ModelError(f"{src}: {where}.muscles.{role}: {short_repr(name)} is not a muscle element "
+                                     f"(type M or MD); muscle elements are {names_repr(muscles)}")
+                if name in seen_segments:
+                    raise ModelError(f"{src}: {where}.muscles.{role}: {name!r} is listed in the leg of foot "
+                                     f"{seen_segments[name]!r} too; each muscle belongs to one leg, once")
+                seen_segments[name] = lg.foot
             if not lg.contacts and lg.foot not in feet:
                 kind = "a fixin block, not a foot" if lg.foot in {p.name for p in model.pins} else "not a pin"
                 raise ModelError(f"{src}: {where}: {lg.foot!r} is {kind}; a leg is keyed by its foot's name, "

@@ -67,17 +67,17 @@ elements:
   - {name: knee_sound_joint, type: P, nodes: [st, ss], tau_max: 0.0, tau_min: 0.0, target: 0.000000}
   - {name: ankle_sound_joint, type: P, nodes: [fc, ss], tau_max: 0.0, tau_min: 0.0, target: 1.133297}
   # muscles (Geyer & Herr 2010; Thatte & Geyer 2016): the sound leg's seven
-  - {name: sol_sound, type: M, nodes: [ss, fc], max_isometric_force: 3750.000, optimal_fiber_length: 0.034370, tendon_slack_length: 0.223405, max_contraction_velocity: 6, fiber_damping: 0.01, tau: 0.01, r1: 0.042963, rho1: 0.5, phi_ref1: -1.307830, phi_max1: -0.784231, arm1: 1, sign1: -1}
-  - {name: ta_sound, type: M, nodes: [ss, fc], max_isometric_force: 750.000, optimal_fiber_length: 0.051555, tendon_slack_length: 0.206220, max_contraction_velocity: 12, fiber_damping: 0.01, tau: 0.01, r1: 0.034370, rho1: 0.7, phi_ref1: -0.784231, phi_max1: -1.307830, arm1: 1, sign1: 1}
-  - {name: gas_sound, type: M, nodes: [ss, fc, st, sk2], max_isometric_force: 1406.250, optimal_fiber_length: 0.042963, tendon_slack_length: 0.343700, max_contraction_velocity: 12, fiber_damping: 0.01, tau: 0.01, r1: 0.042963, rho1: 0.7, phi_ref1: -1.307830, phi_max1: -0.784231, arm1: 1, sign1: -1, r2: 0.042963, rho2: 0.7, phi_ref2: 0.261799, phi_max2: 0.698132, arm2: 1, sign2: -1}
-  - {name: vas_sound, type: M, nodes: [st, ss], max_isometric_force: 5625.000, optimal_fiber_length: 0.068740, tendon_slack_length: 0.197628, max_contraction_velocity: 12, fiber_damping: 0.01, tau: 0.01, r1: 0.051555, rho1: 0.7, phi_ref1: 0.959931, phi_max1: 0.261799, arm1: 1, sign1: 1}
-  - {name: ham_sound, type: M, nodes: [hc, st, sk1, ss], max_isometric_force: 2812.500, optimal_fiber_length: 0.085925, tendon_slack_length: 0.266367, max_contraction_velocity: 12, fiber_damping: 0.01, tau: 0.01, r1: 0.068740, rho1: 0.7, phi_ref1: -0.436332, phi_max1: 0.000000, arm1: 0, sign1: -1, r2: 0.042963, rho2: 0.7, phi_ref2: 0.000000, phi_max2: 0.000000, arm2: 1, sign2: -1}
-  - {name: glu_sound, type: M, nodes: [hc, st], max_isometric_force: 1406.250, optimal_fiber_length: 0.094517, tendon_slack_length: 0.111702, max_contraction_velocity: 12, fiber_damping: 0.01, tau: 0.01, r1: 0.085925, rho1: 0.5, phi_ref1: -0.523599, phi_max1: 0.000000, arm1: 0, sign1: -1}
-  - {name: hfl_sound, type: M, nodes: [hc, st], max_isometric_force: 1875.000, optimal_fiber_length: 0.094517, tendon_slack_length: 0.085925, max_contraction_velocity: 12, fiber_damping: 0.01, tau: 0.01, r1: 0.085925, rho1: 0.5, phi_ref1: 0.000000, phi_max1: 0.000000, arm1: 0, sign1: 1}
+  - {name: sol_sound, type: M, nodes: [ss, fc], max_isometric_force: 7500.000, optimal_fiber_length: 0.034370, tendon_slack_length: 0.223405, max_contraction_velocity: 6, fiber_damping: 0.01, tau: 0.01, r1: 0.042963, rho1: 0.5, phi_ref1: -1.307830, phi_max1: -0.784231, arm1: 1, sign1: -1}
+  - {name: ta_sound, type: M, nodes: [ss, fc], max_isometric_force: 1071.429, optimal_fiber_length: 0.051555, tendon_slack_length: 0.206220, max_contraction_velocity: 12, fiber_damping: 0.01, tau: 0.01, r1: 0.034370, rho1: 0.7, phi_ref1: -0.784231, phi_max1: -1.307830, arm1: 1, sign1: 1}
+  - {name: gas_sound, type: M, nodes: [ss, fc, st, sk2], max_isometric_force: 2008.929, optimal_fiber_length: 0.042963, tendon_slack_length: 0.343700, max_contraction_velocity: 12, fiber_damping: 0.01, tau: 0.01, r1: 0.042963, rho1: 0.7, phi_ref1: -1.307830, phi_max1: -0.784231, arm1: 1, sign1: -1, r2: 0.042963, rho2: 0.7, phi_ref2: 0.261799, phi_max2: 0.698132, arm2: 1, sign2: -1}
+  - {name: vas_sound, type: M, nodes: [st, ss], max_isometric_force: 8035.714, optimal_fiber_length: 0.068740, tendon_slack_length: 0.197628, max_contraction_velocity: 12, fiber_damping: 0.01, tau: 0.01, r1: 0.051555, rho1: 0.7, phi_ref1: 0.959931, phi_max1: 0.261799, arm1: 1, sign1: 1}
+  - {name: ham_sound, type: M, nodes: [hc, st, sk1, ss], max_isometric_force: 4017.857, optimal_fiber_length: 0.085925, tendon_slack_length: 0.266367, max_contraction_velocity: 12, fiber_damping: 0.01, tau: 0.01, r1: 0.068740, rho1: 0.7, phi_ref1: -0.436332, phi_max1: 0.000000, arm1: 0, sign1: -1, r2: 0.042963, rho2: 0.7, phi_ref2: 0.000000, phi_max2: 0.000000, arm2: 1, sign2: -1}
+  - {name: glu_sound, type: M, nodes: [hc, st], max_isometric_force: 2812.500, optimal_fiber_length: 0.094517, tendon_slack_length: 0.111702, max_contraction_velocity: 12, fiber_damping: 0.01, tau: 0.01, r1: 0.085925, rho1: 0.5, phi_ref1: -0.523599, phi_max1: 0.000000, arm1: 0, sign1: -1}
+  - {name: hfl_sound, type: M, nodes: [hc, st], max_isometric_force: 3750.000, optimal_fiber_length: 0.094517, tendon_slack_length: 0.085925, max_contraction_velocity: 12, fiber_damping: 0.01, tau: 0.01, r1: 0.085925, rho1: 0.5, phi_ref1: 0.000000, phi_max1: 0.000000, arm1: 0, sign1: 1}
   # the residual thigh's hip muscles, the hamstrings cut to a hip extensor
-  - {name: glu_residual, type: M, nodes: [hc, pt], max_isometric_force: 1406.250, optimal_fiber_length: 0.094517, tendon_slack_length: 0.111702, max_contraction_velocity: 12, fiber_damping: 0.01, tau: 0.01, r1: 0.085925, rho1: 0.5, phi_ref1: -0.523599, phi_max1: 0.000000, arm1: 0, sign1: -1}
-  - {name: hfl_residual, type: M, nodes: [hc, pt], max_isometric_force: 1875.000, optimal_fiber_length: 0.094517, tendon_slack_length: 0.085925, max_contraction_velocity: 12, fiber_damping: 0.01, tau: 0.01, r1: 0.085925, rho1: 0.5, phi_ref1: 0.000000, phi_max1: 0.000000, arm1: 0, sign1: 1}
-  - {name: ham_residual, type: M, nodes: [hc, pt], max_isometric_force: 2812.500, optimal_fiber_length: 0.065135, tendon_slack_length: 0.201918, max_contraction_velocity: 12, fiber_damping: 0.01, tau: 0.01, r1: 0.068740, rho1: 0.7, phi_ref1: -0.436332, phi_max1: 0.000000, arm1: 0, sign1: -1}
+  - {name: glu_residual, type: M, nodes: [hc, pt], max_isometric_force: 2812.500, optimal_fiber_length: 0.094517, tendon_slack_length: 0.111702, max_contraction_velocity: 12, fiber_damping: 0.01, tau: 0.01, r1: 0.085925, rho1: 0.5, phi_ref1: -0.523599, phi_max1: 0.000000, arm1: 0, sign1: -1}
+  - {name: hfl_residual, type: M, nodes: [hc, pt], max_isometric_force: 3750.000, optimal_fiber_length: 0.094517, tendon_slack_length: 0.085925, max_contraction_velocity: 12, fiber_damping: 0.01, tau: 0.01, r1: 0.085925, rho1: 0.5, phi_ref1: 0.000000, phi_max1: 0.000000, arm1: 0, sign1: 1}
+  - {name: ham_residual, type: M, nodes: [hc, pt], max_isometric_force: 4017.857, optimal_fiber_length: 0.065135, tendon_slack_length: 0.201918, max_contraction_velocity: 12, fiber_damping: 0.01, tau: 0.01, r1: 0.068740, rho1: 0.7, phi_ref1: -0.436332, phi_max1: 0.000000, arm1: 0, sign1: -1}
   # a push from outside at the HAT's centre of mass (zero unless the env's push argument sets it)
   - {name: push, type: E, nodes: [hc]}
   # joint ranges: Hunt-Crossley stops, no events (knee flexion = theta_thigh - theta_shank)
@@ -103,8 +103,8 @@ walker:
   hip_node: hb
   symmetric: false
   legs:
-    sound: {segments: [thigh_sound, shank_sound, foot_sound], contacts: [heel_sound, ball_sound]}
-    prosthetic: {segments: [socket, pylon, foot_prosthetic], contacts: [heel_prosthetic, ball_prosthetic]}
+    sound: {segments: [thigh_sound, shank_sound, foot_sound], contacts: [heel_sound, ball_sound], muscles: {sol: sol_sound, ta: ta_sound, gas: gas_sound, vas: vas_sound, ham: ham_sound, glu: glu_sound, hfl: hfl_sound}}
+    prosthetic: {segments: [socket, pylon, foot_prosthetic], contacts: [heel_prosthetic, ball_prosthetic], muscles: {glu: glu_residual, hfl: hfl_residual, ham: ham_residual}}
   leg_length_m: 0.859250
   body_mass_kg: 75.0
   height_m: 1.75
