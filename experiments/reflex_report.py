@@ -5,7 +5,7 @@
 
 Runs the gains of GAINS.json (a ``best.json`` of ``experiments/tune_reflex.py`` or a
 ``configs/reflex/*.json``; an amputee's file carries the hydraulic's setting too) from N
-starts seeded 1000, 1001, … (never a tuning seed), S seconds each (default 20, the issue's),
+starts seeded 1000, 1001, … (never a tuning seed), S seconds each (default 20),
 and reports per episode whether it walked the whole time, its stride-averaged speed and
 metabolic cost of transport, and over the episodes that walked the gait lab's human-likeness
 rows (each row's mean value and how many episodes lie inside its range). The twin

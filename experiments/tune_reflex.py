@@ -214,6 +214,9 @@ def main(argv: list[str] | None = None) -> int:
     a.out.mkdir(parents=True, exist_ok=True)
     state_file, log_file, best_file = a.out / "cma.pkl", a.out / "log.jsonl", a.out / "best.json"
     if state_file.exists():
+        if a.start is not None:
+            raise SystemExit(f"{a.out}: a search to resume; --start sets a new search's first mean: leave it out, or "
+                             "give another OUT_DIR")
         _check_own(state_file)
         with open(state_file, "rb") as f:
             st = pickle.load(f)

@@ -106,6 +106,11 @@ def test_the_walking_start_moves_the_hip_at_the_speed_about_a_still_stance_foot(
     assert not np.array_equal(*speeds)  # the seeds' starts differ
 
 
+def test_the_walking_start_refuses_a_body_that_is_not_the_twin():
+    with pytest.raises(ValueError, match=r"model 'amputee_walker_muscle' lacks the twin's \['foot_left'"):
+        pendulum_start(ReflexWalk("amputee_walker_muscle"), 1.1)
+
+
 def test_both_legs_get_the_full_laws(walk):
     ctrl = walk.sim.neural
     assert ctrl.full == {"right": True, "left": True}

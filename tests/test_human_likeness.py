@@ -60,6 +60,7 @@ def test_each_judging_reference_is_a_reported_number_of_its_source():
     refs = load_references()
     rep = refs["reported"]
     pairs = {"speed_m_s": rep["pmid26450911"]["preferred_speed_floor_transfemoral_m_s"],
+             "speed_m_s_controls": rep["pmid26450911"]["preferred_speed_floor_controls_m_s"],
              "peak_vertical_force_prosthetic_BW": [v / 100 for v in
                                                    rep["segal2006"]["peak_vertical_force_prosthetic_mauch_sns_pct_bw"]],
              "peak_knee_flexion_swing_prosthetic_deg": rep["segal2006"]["peak_swing_knee_flexion_mauch_sns_deg"],
@@ -147,6 +148,8 @@ def test_a_twin_is_judged_leg_by_leg_on_the_able_bodied_rows():
     assert h["peak_knee_flexion_loading_left_deg"]["inside"] is False
     assert h["min_toe_clearance_left_mm"]["value"] == pytest.approx(30.0)
     assert h["min_toe_clearance_left_mm"]["inside"] is False  # above 21.9 mm
+    assert (h["speed_m_s"]["low"], h["speed_m_s"]["high"]) == pytest.approx((1.32, 1.72))  # the controls'
+    assert h["speed_m_s"]["inside"] is False  # 1.1 m/s, below the controls' preferred speed
     with pytest.raises(ValueError, match="two sides"):
         able_bodied_likeness({"sides": ["one"]}, LEG_M, 700.0, G)
 

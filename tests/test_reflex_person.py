@@ -228,7 +228,7 @@ def test_a_zero_residual_walks_as_the_damping_mode_bit_for_bit():
     assert np.array_equal(a.sim.state.z, b.sim.state.z) and np.array_equal(a.sim.state.p, b.sim.state.p)
 
 
-def test_a_residual_adds_its_reach_to_a_law_before_the_clip(env):
+def test_a_residual_adds_its_reach_to_a_law_before_the_clip():
     """A residual entry of a on a muscle adds a · residual_fraction to its law's
     excitation; the sum is clipped to [0.01, 1]."""
     from amputee_gym.env.trunk_walk import AmputeeWalkTrunkEnv
@@ -250,6 +250,51 @@ def test_a_residual_adds_its_reach_to_a_law_before_the_clip(env):
     assert with_residual[("sound", "sol")] == pytest.approx(plain[("sound", "sol")] + 0.1)  # 0.61 + 0.1
     assert with_residual[("sound", "ta")] == 0.01  # the law's 0.01 less 0.1, clipped
     assert all(with_residual[k] == plain[k] for k in plain if k not in (("sound", "sol"), ("sound", "ta")))
+
+
+def _residual_env(**kw):
+    from amputee_gym.env.trunk_walk import AmputeeWalkTrunkEnv
+
+    return AmputeeWalkTrunkEnv(model="amputee_walker_muscle", action_mode="excitations_residual", **kw)
+
+
+def _with(env, entry: str, value: float) -> np.ndarray:
+    a = np.zeros(env.action_space.shape, dtype=np.float32)
+    a[env.actions.names.index(entry)] = value
+    return a
+
+
+def test_a_residual_acts_from_the_control_steps_first_solver_step():
+    """One solver step per control step: a residual of +1 or -1 on SOL gives different SOL
+    activations after that one step (a residual read only at the step's end would not)."""
+    acts = []
+    for value in (1.0, -1.0):
+        env = _residual_env(control_dt=0.002, sim_dt=0.002)
+        env.reset(seed=2)
+        for _ in range(20):
+            env.step(np.zeros(env.action_space.shape, dtype=np.float32))
+        env.step(_with(env, "residual.sol_sound", value))
+        acts.append(env.sim.state.p[env.cs.param("sol_sound.activation")])
+    assert acts[0] > acts[1]
+
+
+def test_a_residual_leaves_no_trace_in_a_reset_or_a_restore():
+    env, fresh = _residual_env(), _residual_env()
+    zero = np.zeros(env.action_space.shape, dtype=np.float32)
+    env.reset(seed=5)
+    saved = env.get_state()
+    first = [env.step(_with(env, "residual.vas_sound", 0.7))[0] for _ in range(5)]
+    env.set_state(saved)
+    for _ in range(3):
+        env.step(_with(env, "residual.glu_residual", -1.0))
+    env.set_state(saved)
+    assert all(np.array_equal(x, env.step(_with(env, "residual.vas_sound", 0.7))[0]) for x in first)
+    env.reset(seed=7)
+    fresh.reset(seed=7)
+    for _ in range(5):
+        env.step(zero)
+        fresh.step(zero)
+    assert np.array_equal(env.sim.state.z, fresh.sim.state.z) and np.array_equal(env.sim.state.p, fresh.sim.state.p)
 
 
 @pytest.mark.parametrize("kwargs, fragment", [

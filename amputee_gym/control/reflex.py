@@ -392,17 +392,31 @@ class ReflexController:
             line = self.line.push(s.neural[:n], s.t, x)
             flags = s.neural[n:].copy()
         d = self.delayed(line, s.t)
-        stance, takeoff = {}, {}
         for k, leg in enumerate(self.legs):
             now = d[f"load_{leg}"] > STANCE_LOAD_BW
             if flags[2 * k] and not now:  # take-off: keep the lean
                 flags[2 * k + 1] = d["lean"]
             flags[2 * k] = float(now)
-            stance[leg], takeoff[leg] = now, float(flags[2 * k + 1])
-        u = self.laws(d, stance, takeoff)
         p = s.p.copy()
-        for k, v in u.items():
-            p[self.i_u[k]] = v
+        self._write(d, flags, p)
         s.p = p
         s.neural = np.concatenate([line, flags])
         s.clear_cache()
+
+    def excite(self, s: "State", p: np.ndarray) -> None:
+        """Write into ``p`` the excitations for the step that starts at ``s``: the laws on
+        the signals and phases ``s.neural`` holds, as :meth:`advance` wrote them at the end
+        of the step before, with the :attr:`residual` in force now (an env calls it after
+        each action, so that a residual acts from the control step's first solver step).
+        Nothing is written before the first step (no ``neural`` yet)."""
+        if s.neural is None or len(s.neural) != self.size:
+            return
+        n = self.line.size
+        self._write(self.delayed(s.neural[:n], s.t), s.neural[n:], p)
+
+    def _write(self, d: dict[str, float], flags: np.ndarray, p: np.ndarray) -> None:
+        """The laws' excitations on the delayed signals ``d`` and the legs' phase ``flags``, into ``p``."""
+        stance = {leg: bool(flags[2 * k]) for k, leg in enumerate(self.legs)}
+        takeoff = {leg: float(flags[2 * k + 1]) for k, leg in enumerate(self.legs)}
+        for k, v in self.laws(d, stance, takeoff).items():
+            p[self.i_u[k]] = v

@@ -33,8 +33,12 @@ FALL_LIMITS = FallLimits(hip_height_legs=0.6, non_foot_node_on_ground=True, trun
 #: the solver step [s] and the control step [s] the env uses
 SIM_DT_S, CONTROL_DT_S = 2e-3, 0.02
 
+#: the elements and nodes the twin's walking start places by name
+TWIN_PARTS = {"hat", "thigh_right", "shank_right", "foot_right", "heel_link_right", "thigh_left", "shank_left",
+              "foot_left"}
+TWIN_NODES = {"sa", "hc"}
 #: the swing leg's thigh's and shank's forward rates [rad/s] in the twin's walking start
-SWING_THIGH_RATE, SWING_SHANK_RATE = 2.5, 4.0
+SWING_THIGH_RATE_RAD_S, SWING_SHANK_RATE_RAD_S = 2.5, 4.0
 
 
 @dataclass
@@ -119,9 +123,14 @@ def pendulum_start(walk: ReflexWalk, speed_m_s: float, seed: int = 0, noise: flo
     (1 + ``noise`` N(0, 1)) from ``seed``'s generator; 0 noise gives the speed itself); the
     trunk upright but for a 6° forward lean, not turning; the left leg in mid-swing (thigh
     10° ahead of the vertical, knee flexed 50°), its thigh swinging forward at
-    :data:`SWING_THIGH_RATE` and its shank at :data:`SWING_SHANK_RATE` [rad/s]. The other
+    :data:`SWING_THIGH_RATE_RAD_S` and its shank at :data:`SWING_SHANK_RATE_RAD_S` [rad/s]. The other
     rates follow from the joints."""
     cs, model = walk.cs, walk.model
+    names = {el.name for el in model.elements}
+    missing = sorted(TWIN_PARTS - names) + sorted(TWIN_NODES - set(model.nodes))
+    if missing:
+        raise ValueError(f"pendulum_start: model {model.name!r} lacks the twin's {missing}; it starts the able-bodied "
+                         "twin (ReflexWalk('able_walker_muscle')), whose right leg stands and left leg swings")
     rng = np.random.default_rng(seed)
     v = float(speed_m_s) * (1.0 + noise * rng.standard_normal()) if noise else float(speed_m_s)
     foot0 = np.degrees(next(c.angle for c in model.placing.chain if c.element == "foot_right"))
@@ -153,8 +162,8 @@ def pendulum_start(walk: ReflexWalk, speed_m_s: float, seed: int = 0, noise: flo
         for c in ("x", "y", "theta"):
             if _has(cs, n, c):
                 mask[cs.index(n, c)] = True
-    rates = {"hat": 0.0, "thigh_left": SWING_THIGH_RATE, "shank_left": SWING_SHANK_RATE,
-             "foot_left": SWING_SHANK_RATE}
+    rates = {"hat": 0.0, "thigh_left": SWING_THIGH_RATE_RAD_S, "shank_left": SWING_SHANK_RATE_RAD_S,
+             "foot_left": SWING_SHANK_RATE_RAD_S}
     for seg, rate in rates.items():
         k = cs.index(model.element(seg).nodes[1], "theta")
         qd[k], mask[k] = rate, True

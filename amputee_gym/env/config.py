@@ -297,7 +297,7 @@ class AmputeeWalkTrunkConfig:
     residual_fraction: Any = arg(None, "1", "body_residual: each muscle's reach, a fraction of its limits; the "
                                  "excitations_residual modes: the excitation a residual entry of ±1 adds (0.3)",
                                  _residual_fraction)
-    person: Any = arg(None, "", "the person who walks in the damping mode: simbicon (the torque walker's) or reflex "
+    person: Any = arg(None, "", "the person who walks in the damping and residual modes: simbicon (the torque walker's) or reflex "
                       "(the muscle walker's, control/reflex.py); None: the model's", _one_of("person", persons,
                                                                                           True))
     reflex_gains: Any = arg(None, "", "the reflex person's gains over its defaults (ReflexGains), {name: value}",

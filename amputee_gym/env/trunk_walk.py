@@ -36,7 +36,8 @@ from .conditions import PushPoint, TrunkDraws, push_plan_dict
 from .config import AmputeeWalkTrunkConfig, checked_arguments
 from .checks import check_common, check_timing, short as _short
 from .core import EpisodeState, WalkerEnvCore
-from .excitations import EXCITATION_MODES, EXCITATION_RESIDUAL_MODES, ExcitationResidual, MuscleReadout, muscle_elements
+from .excitations import (EXCITATION_MODES, EXCITATION_RESIDUAL_FRACTION, EXCITATION_RESIDUAL_MODES, ExcitationResidual,
+                          MuscleReadout, muscle_elements)
 from .muscles import PERSON_MODES, RESIDUAL_FRACTION, TRUNK_ACTION_MODES, check_residual_fraction, standing_angles
 from .person import PersonDrive, neural_person
 from .randomization import Randomization
@@ -178,12 +179,13 @@ class AmputeeWalkTrunkEnv(WalkerEnvCore):
         self.standing = standing_angles(self.model, self.cs, b.p, b.z, b.zd)
         self.action_mode = action_mode
         #: the ``body_residual`` mode's reach per muscle, {role: fraction of its limits}
-        #: (read-only); the excitations_residual modes' reach (the argument, None for the
-        #: default); None in other modes
+        #: (read-only); the excitations_residual modes' reach, the excitation a residual entry
+        #: of ±1 adds; None in other modes
         self.residual_fraction = (MappingProxyType(check_residual_fraction(
             RESIDUAL_FRACTION if residual_fraction is None else args["residual_fraction"]))
-            if action_mode == "body_residual" else residual_fraction if action_mode in EXCITATION_RESIDUAL_MODES
-            else None)
+            if action_mode == "body_residual" else (EXCITATION_RESIDUAL_FRACTION if residual_fraction is None
+                                                    else float(residual_fraction))
+            if action_mode in EXCITATION_RESIDUAL_MODES else None)
         self.actions = TRUNK_ACTION_MODES[action_mode](self.model, self.cs, {
             "standing": self.standing, "damping_bounds": damping_bounds,
             "residual_fraction": self.residual_fraction})
@@ -346,8 +348,9 @@ class AmputeeWalkTrunkEnv(WalkerEnvCore):
         if self._person is not None:
             self._person.apply(self, p)
         self.actions.apply(a, p)
-        if self._residual is not None:  # held by the reflex person over the control step
+        if self._residual is not None:  # held by the reflex person over the control step, from its first solver step
             self.sim.neural.residual = self._residual.residual
+            self.sim.neural.excite(self.sim.state, p)
         if self.draws.values and self._action_sets_damping:
             self.randomization.scale_damping(self.draws.values, p)
         if self._push_point is not None:

@@ -194,7 +194,7 @@ class ContactGaitTracker:
                 from .sheet import curve_likeness, joint_cycles
 
                 rep["human_likeness"].update(curve_likeness(joint_cycles(self, rep, mass)))
-        elif len(rep["sides"]) == 2 and not any(el.TYPE == "O" for el in m.elements):  # the able-bodied twin
+        elif len(rep["sides"]) == 2:  # two legs, neither a prosthesis (walker_sides): the able-bodied twin
             rep["human_likeness"] = able_bodied_likeness(rep, rep["leg_length_m"], rep["body_weight_N"], m.gravity)
             if kinetics:
                 from .sheet import able_bodied_curve_likeness, joint_cycles

@@ -144,17 +144,17 @@ def able_bodied_likeness(report: dict, leg_length_m: float, body_weight_N: float
     """A two-legged walker without a prosthesis (the able-bodied twin) judged leg by leg
     against the able-bodied, speed-matched rows of :func:`human_likeness` and the
     clearance: each of its ``sides`` stands in for the intact side, its rows keyed with
-    the side's name in place of ``intact``; the speed once. The transfemoral rows (the
-    prosthetic limb's, the stance asymmetry) have no meaning here and are left out."""
+    the side's name in place of ``intact``; the speed against able-bodied controls'
+    preferred speed. The transfemoral rows (the speed of amputees, the prosthetic limb's, the
+    stance asymmetry) have no meaning here and are left out."""
     sides = list(report.get("sides", []))
     if len(sides) != 2:
         raise ValueError(f"able_bodied_likeness: a report of two sides, got {sides}")
-    out: dict[str, dict[str, Any]] = {}
+    out: dict[str, dict[str, Any]] = {"speed_m_s": _scalar("speed_m_s_controls", report.get("speed_m_s", float("nan")))}
     for side in sides:
         other = sides[1 - sides.index(side)]
         rows = human_likeness(relabel_sides(report, {side: "intact", other: "prosthetic"}), leg_length_m,
                               body_weight_N, gravity_m_s2)
-        out["speed_m_s"] = rows["speed_m_s"]
         out.update({k.replace("intact", side): v for k, v in rows.items() if "intact" in k and "prosthetic" not in k})
     return out
 
