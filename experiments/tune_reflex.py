@@ -76,6 +76,16 @@ def to_action(x: np.ndarray) -> np.ndarray:
     return np.tanh(np.asarray(x[len(NAMES):len(NAMES) + 2], dtype=float)).astype(np.float32)
 
 
+def trunk_cs():
+    """The trunk walker's compiled system (of the walking states)."""
+    from amputee_gym.equations.compiled import compile_model
+    from amputee_gym.model.loader import load_model
+
+    if "trunk_cs" not in _WORKER:
+        _WORKER["trunk_cs"] = compile_model(load_model("amputee_walker_trunk"))
+    return _WORKER["trunk_cs"]
+
+
 def walking_state(speed: float, seed: int):
     """The scripted person's simulator state after :data:`LEAD_IN_S` of walking at ``speed``."""
     from amputee_gym.env.trunk_walk import AmputeeWalkTrunkEnv
@@ -106,17 +116,30 @@ def _init(speed: float, seconds: float, body: str = "amputee") -> None:
     _WORKER["mass_kg"] = float(env.model.walker.body_mass_kg)
 
 
-def episode(env, start, gains: dict[str, float], seconds: float, seed: int, action: np.ndarray | None = None) -> dict:
-    """One reflex episode from the walking state ``start`` (another model's state of the same
-    skeleton): its time walked [s], whether it fell, its hip's mean speed [m/s] and its
-    metabolic energy [J]."""
+def contact_state_params(cs) -> list[str]:
+    """The runtime parameters that hold the contacts' stick-slip state (``<contact>.stick``,
+    ``.dir``, ``.anchor_x``, ``.anchor_y``): a state's, not the model's."""
+    contacts = [el.name for el in cs.model.elements if el.STICK_SLIP]
+    return [f"{c}.{k}" for c in contacts for k in ("stick", "dir", "anchor_x", "anchor_y")]
+
+
+def episode(env, start, gains: dict[str, float], seconds: float, seed: int, action: np.ndarray | None = None,
+            start_cs=None) -> dict:
+    """One reflex episode from the walking state ``start`` (of ``start_cs``, another model's
+    compiled system of the same skeleton, the trunk walker's by default): its positions,
+    rates and contacts' stick-slip state carried over. Its time walked [s], whether it fell,
+    its hip's mean speed [m/s] and its metabolic energy [J]."""
     from amputee_gym.control.reflex import ReflexGains
     from amputee_gym.solver.simulator import active_rows, consistent_accelerations
 
+    start_cs = start_cs or trunk_cs()
     env.reset(seed=seed)
     env.sim.neural.gains = ReflexGains.from_mapping(gains)
     s = env.sim.get_state()
     s.z, s.zd, s.active, s.contact = start.z.copy(), start.zd.copy(), start.active, start.contact
+    s.p = s.p.copy()
+    for name in contact_state_params(env.cs):  # each contact's stick-slip state: its mode and anchor
+        s.p[env.cs.param(name)] = start.p[start_cs.param(name)]
     s.neural = None
     s.clear_cache()
     env.sim.muscles.equilibrate(s.p, env.cs.aux(s.z, s.zd, s.p))
@@ -141,7 +164,8 @@ def episode(env, start, gains: dict[str, float], seconds: float, seed: int, acti
 def start_point(path: Path | None, body: str) -> np.ndarray:
     """The search's first mean: 0 (the published gains, an open hydraulic's mid setting), or
     the log ratios of the gains in the JSON file ``path`` (its ``gains`` mapping; a gain it
-    lacks stays published, and so does ``knee_lock`` from a twin's file)."""
+    lacks stays published, and so does ``knee_lock`` from a twin's file), and on the amputee
+    the file's ``damping_action``, where it has one."""
     x = np.zeros(dimension(body))
     if path is None:
         return x
@@ -156,6 +180,9 @@ def start_point(path: Path | None, body: str) -> np.ndarray:
     if np.any(ratio <= 0):
         raise SystemExit(f"--start {path}: a gain of another sign than the published one; the search is in log ratios")
     x[:len(NAMES)] = np.clip(np.log(ratio), -3.0, 3.0)
+    action = entry.get("damping_action")
+    if body == "amputee" and action is not None:  # the hydraulic's setting, as tanh of its coordinates
+        x[len(NAMES):] = np.arctanh(np.clip(np.asarray(action, dtype=float), -0.999, 0.999))
     return x
 
 

@@ -340,3 +340,28 @@ def test_the_tuning_refuses_to_unpickle_a_state_others_can_write(tmp_path):
                        capture_output=True, text=True, timeout=120)
     assert r.returncode != 0 and "writable by others" in r.stderr, r.stderr
     assert not marker.exists()
+
+
+def test_a_walking_start_carries_the_contacts_stick_slip_state():
+    """experiments/tune_reflex.py starts the muscle walker from the scripted person's state on
+    the trunk walker. The contacts' stick-slip state (mode and anchor) is part of a state's
+    parameters, and it is carried over: the prosthetic ball's anchor is the trunk walker's,
+    not the standing start's, and from seed 1001's state, where the ball sticks, the first
+    steps solve (with the standing start's anchor, 3.4 m behind, Newton failed at once)."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "experiments"))
+    import tune_reflex as T
+
+    from amputee_gym.env.trunk_walk import AmputeeWalkTrunkEnv
+
+    env = AmputeeWalkTrunkEnv(model="amputee_walker_muscle", action_mode="damping", gait_samples=False)
+    start = T.walking_state(1.1, 1001)
+    r = T.episode(env, start, {}, 0.2, 1001)
+    assert r["time_s"] == pytest.approx(0.2) and not r["fell"], r
+    env.reset(seed=1001)
+    T.episode(env, start, {}, 0.0, 1001)
+    trunk = T.trunk_cs()
+    for name in ("ball_prosthetic.anchor_x", "ball_prosthetic.stick"):
+        assert env.sim.state.p[env.cs.param(name)] == start.p[trunk.param(name)], name
