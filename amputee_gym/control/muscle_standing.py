@@ -34,12 +34,14 @@ if TYPE_CHECKING:
 
 #: the angles the ankle's and the trunk's laws hold [rad from the vertical, + leaning
 #: back]: the shank at the model's standing lean of 3.5° forward, so that the centre of
-#: mass stays ahead of the ankle (TA, 18 N·m at full excitation, cannot pull a body back
+#: mass stays ahead of the ankle (TA, 26 N·m at full excitation, cannot pull a body back
 #: that has passed over it), and the trunk upright
 SHANK_LEAN_RAD = -0.061
 TRUNK_LEAN_RAD = 0.0
-#: every muscle's excitation when no torque is asked of it
-BASE_EXCITATION = 0.05
+#: every muscle's excitation when no torque is asked of it (at 0.05 the co-contraction's
+#: net plantarflexion, SOL's 148 N·m against TA's 26 at full excitation, tips the body
+#: back past what TA can recover within 10 s on some starts)
+BASE_EXCITATION = 0.03
 #: PD gains (kp [N·m/rad], kd [N·m·s/rad]) of each law
 ANKLE_GAINS = (1500.0, 400.0)
 KNEE_GAINS = (600.0, 30.0)

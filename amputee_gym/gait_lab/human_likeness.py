@@ -18,6 +18,10 @@ inside. Two kinds of reference:
   response) and in swing. Their SD is between walks at each per cent of the cycle; a
   peak's range is the mean ± 2 SD at the mean curve's peak.
 
+:func:`able_bodied_likeness` judges a walker of two intact legs (the able-bodied twin) leg
+by leg on the able-bodied rows, and its speed against the controls' preferred speed of the
+same abstract (1.52 ± 0.1 m/s).
+
 Every row is always given; one whose value is NaN (no swing with a clearance, say), or
 whose reference needs a speed the gait does not have, reports ``inside: None``.
 ``docs/gait_measures.md`` lists the references and what they are not (children, one
