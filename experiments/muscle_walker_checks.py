@@ -63,7 +63,7 @@ def main() -> None:
     print("|---|---|")
     held = standing.SHANK_LEAN_RAD
     try:
-        for lean in (-0.075, -0.070, -0.065, -0.061, -0.055, -0.050):
+        for lean in (-0.085, -0.080, -0.075, -0.070, -0.065, -0.061, -0.055, -0.050):
             standing.SHANK_LEAN_RAD = lean
             cells = []
             for seed in range(3):

@@ -363,5 +363,7 @@ def test_a_walking_start_carries_the_contacts_stick_slip_state():
     env.reset(seed=1001)
     T.episode(env, start, {}, 0.0, 1001)
     trunk = T.trunk_cs()
-    for name in ("ball_prosthetic.anchor_x", "ball_prosthetic.stick"):
+    names = T.contact_state_params(env.cs)
+    assert len(names) == 16 and "ball_prosthetic.anchor_x" in names  # four contacts' mode, direction, anchor
+    for name in names:
         assert env.sim.state.p[env.cs.param(name)] == start.p[trunk.param(name)], name

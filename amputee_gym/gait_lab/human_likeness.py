@@ -19,8 +19,8 @@ inside. Two kinds of reference:
   peak's range is the mean ± 2 SD at the mean curve's peak.
 
 :func:`able_bodied_likeness` judges a walker of two intact legs (the able-bodied twin) leg
-by leg on the able-bodied rows, and its speed against the controls' preferred speed of the
-same abstract (1.52 ± 0.1 m/s).
+by leg on the able-bodied rows, and its speed against the able-bodied controls' preferred
+speed in PubMed 26450911's abstract (1.52 ± 0.1 m/s).
 
 Every row is always given; one whose value is NaN (no swing with a clearance, say), or
 whose reference needs a speed the gait does not have, reports ``inside: None``.
