@@ -367,3 +367,26 @@ def test_a_walking_start_carries_the_contacts_stick_slip_state():
     assert len(names) == 16 and "ball_prosthetic.anchor_x" in names  # four contacts' mode, direction, anchor
     for name in names:
         assert env.sim.state.p[env.cs.param(name)] == start.p[trunk.param(name)], name
+
+
+@pytest.mark.slow
+def test_the_tuned_amputee_walks_from_starts_it_was_not_tuned_on():
+    """The committed gains and hydraulic setting (configs/reflex/amputee_1.1.json,
+    experiments/tune_reflex.py --body amputee) walk 10 s from the first two held-out starts
+    (seeds 1000 and 1001; docs/results.md §19 has all twenty)."""
+    import json
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    sys.path.insert(0, str(root / "experiments"))
+    import tune_reflex as T
+
+    from amputee_gym.env.trunk_walk import AmputeeWalkTrunkEnv
+
+    entry = json.loads((root / "configs" / "reflex" / "amputee_1.1.json").read_text())
+    env = AmputeeWalkTrunkEnv(model="amputee_walker_muscle", action_mode="damping", gait_samples=False)
+    action = np.asarray(entry["damping_action"], dtype=np.float32)
+    for seed in (1000, 1001):
+        r = T.episode(env, T.walking_state(1.1, seed), entry["gains"], 10.0, seed, action)
+        assert not r["fell"] and r["speed_m_s"] > 0.9, (seed, r)
