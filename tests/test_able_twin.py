@@ -23,7 +23,7 @@ from amputee_gym.control.reflex import DELAYS_S, ReflexController
 from amputee_gym.control.reflex_walk import ReflexWalk, pendulum_start
 from amputee_gym.model.loader import load_model
 
-from thatte_geyer import PATHS, UNITS
+from thatte_geyer import PATHS, UNITS, path_length
 
 ROOT = Path(__file__).resolve().parents[1]
 #: the trunk walker against Geyer & Herr's body: leg 0.85925 m against 1.0 m
@@ -59,13 +59,7 @@ def test_both_legs_paths_are_thatte_and_geyers_at_random_poses(walk):
             T = _angles(cs, aux["q"], leg)
             for unit, path in PATHS.items():
                 _, l_opt, l_slack = UNITS[unit]
-                length = l_opt + l_slack
-                for joint, r, phi_max, phi_ref, rho, sign in path:
-                    if phi_max is None:
-                        length += sign * rho * r * (T[joint] - math.radians(phi_ref))
-                    else:
-                        pm = math.radians(phi_max)
-                        length += sign * rho * r * (math.sin(T[joint] - pm) - math.sin(math.radians(phi_ref) - pm))
+                length = path_length(l_opt, l_slack, path, T)
                 assert cs.output(aux, f"{unit}_{leg}.length") == pytest.approx(LAMBDA * length, abs=2e-6), (unit, leg)
 
 

@@ -105,13 +105,7 @@ def test_path_lengths_are_thatte_and_geyers_at_random_poses(env):
         T = _thatte_angles({j: cs.output(aux, f"{SENSORS[j][0]}.angle") for j in SENSORS})
         for muscle, path in PATHS.items():
             _, l_opt, l_slack = UNITS[muscle]
-            length = l_opt + l_slack
-            for joint, r, phi_max, phi_ref, rho, sign in path:
-                if phi_max is None:
-                    length += sign * rho * r * (T[joint] - math.radians(phi_ref))
-                else:
-                    pm = math.radians(phi_max)
-                    length += sign * rho * r * (math.sin(T[joint] - pm) - math.sin(math.radians(phi_ref) - pm))
+            length = TG.path_length(l_opt, l_slack, path, T)
             assert cs.output(aux, f"{muscle}.length") == pytest.approx(LAMBDA * length, abs=2e-6), muscle
 
 
