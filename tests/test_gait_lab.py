@@ -19,8 +19,10 @@ from amputee_gym.gait_lab import (
     GaitSamples,
     LegEvents,
     LegSamples,
+    MIN_STANCE_S,
     contact_from_force,
     gait_report,
+    short_touches,
     symmetry_index,
 )
 from amputee_gym.gait_lab.cycle import normalise_strides
@@ -142,6 +144,28 @@ def test_toe_off_is_where_the_normal_force_falls_below_20_newtons():
     assert s2[0] == pytest.approx(0.155, abs=1e-12) and o2[0] == pytest.approx(0.62 - 0.155, abs=1e-12)
     with pytest.raises(ValueError, match="threshold_N"):
         contact_from_force(T, T, threshold_N=0.0)
+
+
+def test_a_swing_foot_that_scuffs_the_ground_above_20_newtons_begins_no_stance():
+    # the synthetic stances (0.62 s each) and, 40 ms after the first toe-off, a scuff: a
+    # 30 ms touch of 150 N, far above the 20 N threshold but far shorter than a stance
+    fn = _synthetic()[1].legs["intact"].normal_force_N.copy()
+    scuff = (T > 0.66) & (T < 0.69)
+    fn[scuff] = 150.0
+    strikes, offs = contact_from_force(T, fn)
+    plain_strikes, plain_offs = contact_from_force(T, _synthetic()[1].legs["intact"].normal_force_N)
+    assert strikes == pytest.approx(plain_strikes, abs=1e-12) and offs == pytest.approx(plain_offs, abs=1e-12)
+    touches = short_touches(T, fn)
+    assert len(touches) == 1 and 0.66 <= touches[0] <= 0.661
+    # with no floor on a stance's length the scuff is a stance of its own, splitting a stride
+    s0, o0 = contact_from_force(T, fn, min_stance_s=0.0)
+    assert len(s0) == len(plain_strikes) + 1 and len(o0) == len(plain_offs) + 1
+    # a stance just over the floor is kept, one just under it is a touch
+    for width, kept in ((MIN_STANCE_S + 0.004, True), (MIN_STANCE_S - 0.004, False)):
+        f = np.where((T > 1.7) & (T < 1.7 + width), 100.0, 0.0)
+        assert (len(contact_from_force(T, f)[0]) == 1) is kept and (len(short_touches(T, f)) == 1) is not kept
+    with pytest.raises(ValueError, match="min_stance_s"):
+        contact_from_force(T, fn, min_stance_s=-0.1)
 
 
 def test_a_swing_without_two_maxima_has_no_minimum_toe_clearance():

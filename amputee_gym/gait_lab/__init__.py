@@ -7,16 +7,18 @@ signals over the gait cycle; :mod:`.normative` holds the able-bodied bands;
 """
 
 from .measures import (
+    MIN_STANCE_S,
     TOE_OFF_FORCE_N,
     Energetics,
     GaitSamples,
     LegEvents,
     LegSamples,
     contact_from_force,
+    short_touches,
     gait_report,
     symmetry_index,
 )
 from .walker import WalkerGaitTracker, walker_sides
 
-__all__ = ["TOE_OFF_FORCE_N", "Energetics", "GaitSamples", "LegEvents", "LegSamples", "WalkerGaitTracker",
-           "contact_from_force", "gait_report", "symmetry_index", "walker_sides"]
+__all__ = ["MIN_STANCE_S", "TOE_OFF_FORCE_N", "Energetics", "GaitSamples", "LegEvents", "LegSamples", "WalkerGaitTracker",
+           "contact_from_force", "short_touches", "gait_report", "symmetry_index", "walker_sides"]

@@ -4,7 +4,8 @@ A foot's heel strike and toe-off are where the summed normal force of its contac
 rises to and falls below 20 N (:data:`~.measures.TOE_OFF_FORCE_N`), located by linear
 interpolation between the simulator's solver steps (``docs/gait_measures.md``); where
 it landed is its heel contact's x at the strike. A stumble is a touch of the swing
-foot that stays below the threshold. The simulator copies, after every solver step,
+foot that stays below the threshold, or stays above it for less than
+:data:`~.measures.MIN_STANCE_S` (a scuff, which begins no stance). The simulator copies, after every solver step,
 each contact's normal force, fore-aft force and penetration, and each leg's thigh and
 shank angles (:class:`~amputee_gym.solver.samples.StepSamples`); the positive work per
 actuator comes from the energy ledger (``EnergyLedger.positive_work``, step by step).
@@ -20,7 +21,8 @@ import numpy as np
 from ..solver.samples import StepSamples, aux_channel
 from ..solver.state import State
 from .human_likeness import able_bodied_likeness, human_likeness
-from .measures import TOE_OFF_FORCE_N, Energetics, GaitSamples, LegEvents, LegSamples, contact_from_force, gait_report
+from .measures import (TOE_OFF_FORCE_N, Energetics, GaitSamples, LegEvents, LegSamples, contact_from_force, gait_report,
+                       short_touches)
 from .walker import walker_sides
 
 
@@ -144,6 +146,7 @@ class ContactGaitTracker:
                     j += 1
                 if j < len(fn) and not touching[j]:
                     ev.stumbles.append(float(t[i]))
+            ev.stumbles = sorted(ev.stumbles + [s for s in short_touches(t, fn) if s > t[0]])
             out[side] = ev
         return out
 

@@ -24,6 +24,10 @@ import numpy as np
 
 #: the normal force [N] below which a foot with contact forces is off the ground
 TOE_OFF_FORCE_N = 20.0
+#: a foot with contact forces that carries TOE_OFF_FORCE_N for less than this [s] touched
+#: the ground in swing (a stumble), not a stance: a walking stance lasts several times
+#: longer (0.5-0.8 s in the gait lab's references), a swing foot's scuff a few solver steps
+MIN_STANCE_S = 0.1
 
 
 @dataclass
@@ -100,13 +104,40 @@ def crossings(t: np.ndarray, f: np.ndarray, level: float) -> tuple[list[float], 
     return up, down
 
 
-def contact_from_force(t: np.ndarray, normal_force_N: np.ndarray,
-                       threshold_N: float = TOE_OFF_FORCE_N) -> tuple[list[float], list[float]]:
+def contact_from_force(t: np.ndarray, normal_force_N: np.ndarray, threshold_N: float = TOE_OFF_FORCE_N,
+                       min_stance_s: float = MIN_STANCE_S) -> tuple[list[float], list[float]]:
     """(heel strikes, toe-offs) [s] of a foot with contact forces: where its normal force
-    rises to ``threshold_N`` and where it falls below it (20 N, :data:`TOE_OFF_FORCE_N`)."""
+    rises to ``threshold_N`` and where it falls below it (20 N, :data:`TOE_OFF_FORCE_N`),
+    leaving out each span above it shorter than ``min_stance_s`` [s] (a swing foot's touch,
+    :func:`short_touches`; 0 keeps every span)."""
+    strikes, offs, _ = _spans(t, normal_force_N, threshold_N, min_stance_s)
+    return strikes, offs
+
+
+def short_touches(t: np.ndarray, normal_force_N: np.ndarray, threshold_N: float = TOE_OFF_FORCE_N,
+                  min_stance_s: float = MIN_STANCE_S) -> list[float]:
+    """The start times [s] of the spans above ``threshold_N`` [N] that end within
+    ``min_stance_s`` [s]: the touches :func:`contact_from_force` leaves out."""
+    return _spans(t, normal_force_N, threshold_N, min_stance_s)[2]
+
+
+def _spans(t, f, threshold_N: float, min_stance_s: float) -> tuple[list[float], list[float], list[float]]:
     if not (math.isfinite(threshold_N) and threshold_N > 0):
         raise ValueError(f"threshold_N={threshold_N!r} must be a positive force [N]")
-    return crossings(t, normal_force_N, threshold_N)
+    if not (math.isfinite(min_stance_s) and min_stance_s >= 0):
+        raise ValueError(f"min_stance_s={min_stance_s!r} must be a duration [s] of 0 or more")
+    up, down = crossings(t, f, threshold_N)
+    # the crossings of one level alternate: a span above it is an upward crossing and the
+    # downward one after it (or none, if the samples end first)
+    strikes, offs, short = [], list(down), []
+    for u in up:
+        d = next((x for x in down if x > u), None)
+        if d is not None and d - u < min_stance_s:
+            short.append(u)
+            offs.remove(d)
+        else:
+            strikes.append(u)
+    return strikes, offs, short
 
 
 def _vertex(t: np.ndarray, y: np.ndarray, i: int) -> float:
