@@ -8,7 +8,8 @@ Runs the gains of GAINS.json (a ``best.json`` of ``experiments/tune_reflex.py`` 
 starts seeded 1000, 1001, … (never a tuning seed), S seconds each (default 20),
 and reports per episode whether it walked the whole time, its stride-averaged speed and
 metabolic cost of transport, and over the episodes that walked the gait lab's human-likeness
-rows (each row's mean value and how many episodes lie inside its range). The twin
+rows (each row's mean value and how many episodes lie inside its range) and the reflex
+person's targets, stride by stride (``gait_lab/targets.py``). The twin
 (``--body able``) starts mid-stance (``control/reflex_walk.pendulum_start``), the amputee from
 the scripted person's walking state (``tune_reflex.walking_state``).
 """
@@ -64,7 +65,28 @@ def one(job: tuple) -> dict:
         walked = {"time_s": res["time_s"], "fell": res["fell"]}
     return {"seed": seed, **walked, "speed_m_s": rep.get("speed_m_s", float("nan")),
             "cot_metabolic_J_kg_m": rep.get("cost_of_transport_metabolic_J_kg_m", float("nan")),
-            "rows": _rows(rep)}
+            "rows": _rows(rep), "targets": rep.get("targets")}
+
+
+def targets_over(walks: list[dict]) -> dict | None:
+    """The reflex person's targets (``gait_lab.targets``) over the walks: per side and
+    measure the mean of the walks' values, with ``met`` whether that mean meets the
+    target and ``met_walks`` in how many walks it was met."""
+    from amputee_gym.gait_lab.targets import meets
+
+    have = [w["targets"] for w in walks if w.get("targets")]
+    if not have:
+        return None
+    out: dict = {}
+    for side, rows in have[0].items():
+        out[side] = {}
+        for key, r in rows.items():
+            vals = [h[side][key]["value"] for h in have]
+            mean = float(np.nanmean(vals)) if np.any(np.isfinite(vals)) else float("nan")
+            met = [h[side][key]["met"] for h in have if h[side][key]["met"] is not None]
+            out[side][key] = {**r, "value": mean, "met": meets(mean, r["low"], r["high"]),
+                              "met_walks": f"{sum(met)}/{len(met)}"}
+    return out
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -113,9 +135,18 @@ def main(argv: list[str] | None = None) -> int:
                         "inside": f"{sum(judged)}/{len(judged)}" if judged else "-"}
             rng = f"{lo:.3g}–{hi:.3g}" if lo is not None and np.isfinite(lo) else "-"
             print(f"| {k} | {table[k]['mean']:.3g} | {rng} | {table[k]['inside']} |")
+    targets = targets_over(walked)
+    if targets:
+        from amputee_gym.gait_lab.targets import targets_table
+
+        print("\nThe reflex person's targets, stride by stride, the mean over the walks "
+              "(met: that mean meets the target):\n")
+        print("\n".join(targets_table(targets)))
+        print("\nwalks in which each target is met: " + "; ".join(
+            f"{side} {k} {r['met_walks']}" for side, rows in targets.items() for k, r in rows.items()))
     if a.json:
         a.json.write_text(json.dumps({"body": body, "speed_m_s": speed, "seconds": a.seconds, "episodes": eps,
-                                      "table": table}, indent=1, default=float))
+                                      "table": table, "targets": targets}, indent=1, default=float))
     return 0
 
 

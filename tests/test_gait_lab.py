@@ -20,6 +20,7 @@ from amputee_gym.gait_lab import (
     LegEvents,
     LegSamples,
     MIN_STANCE_S,
+    MIN_SWING_S,
     contact_from_force,
     gait_report,
     short_touches,
@@ -157,8 +158,9 @@ def test_a_swing_foot_that_scuffs_the_ground_above_20_newtons_begins_no_stance()
     assert strikes == pytest.approx(plain_strikes, abs=1e-12) and offs == pytest.approx(plain_offs, abs=1e-12)
     touches = short_touches(T, fn)
     assert len(touches) == 1 and 0.66 <= touches[0] <= 0.661
-    # with no floor on a stance's length the scuff is a stance of its own, splitting a stride
-    s0, o0 = contact_from_force(T, fn, min_stance_s=0.0)
+    # with no floor on a stance's or a swing's length the scuff is a stance of its own,
+    # splitting a stride (with the swing's floor alone, it would lengthen the stance before it)
+    s0, o0 = contact_from_force(T, fn, min_stance_s=0.0, min_swing_s=0.0)
     assert len(s0) == len(plain_strikes) + 1 and len(o0) == len(plain_offs) + 1
     # a stance just over the floor is kept, one just under it is a touch
     for width, kept in ((MIN_STANCE_S + 0.004, True), (MIN_STANCE_S - 0.004, False)):
@@ -166,6 +168,25 @@ def test_a_swing_foot_that_scuffs_the_ground_above_20_newtons_begins_no_stance()
         assert (len(contact_from_force(T, f)[0]) == 1) is kept and (len(short_touches(T, f)) == 1) is not kept
     with pytest.raises(ValueError, match="min_stance_s"):
         contact_from_force(T, fn, min_stance_s=-0.1)
+
+
+def test_a_stance_whose_force_dips_below_20_newtons_for_a_moment_stays_one_stance():
+    # the first synthetic stance (0 to 0.62 s) unloads for 20 ms at 0.40 s: a bounce of the
+    # foot, not a toe-off and a heel strike
+    base = _synthetic()[1].legs["intact"].normal_force_N
+    fn = base.copy()
+    fn[(T > 0.40) & (T < 0.42)] = 5.0
+    strikes, offs = contact_from_force(T, fn)
+    plain_strikes, plain_offs = contact_from_force(T, base)
+    assert strikes == pytest.approx(plain_strikes, abs=1e-12) and offs == pytest.approx(plain_offs, abs=1e-12)
+    s0, o0 = contact_from_force(T, fn, min_swing_s=0.0)
+    assert len(s0) == len(plain_strikes) + 1 and len(o0) == len(plain_offs) + 1
+    # a gap just over the floor is a swing
+    for gap, swung in ((MIN_SWING_S + 0.004, True), (MIN_SWING_S - 0.004, False)):
+        f = np.where(((T > 1.0) & (T < 1.5)) | ((T > 1.5 + gap) & (T < 2.0 + gap)), 100.0, 0.0)
+        assert (len(contact_from_force(T, f)[0]) == 2) is swung
+    with pytest.raises(ValueError, match="min_swing_s"):
+        contact_from_force(T, fn, min_swing_s=float("nan"))
 
 
 def test_a_swing_without_two_maxima_has_no_minimum_toe_clearance():

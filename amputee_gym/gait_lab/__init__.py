@@ -8,6 +8,7 @@ signals over the gait cycle; :mod:`.normative` holds the able-bodied bands;
 
 from .measures import (
     MIN_STANCE_S,
+    MIN_SWING_S,
     TOE_OFF_FORCE_N,
     Energetics,
     GaitSamples,
@@ -20,5 +21,5 @@ from .measures import (
 )
 from .walker import WalkerGaitTracker, walker_sides
 
-__all__ = ["MIN_STANCE_S", "TOE_OFF_FORCE_N", "Energetics", "GaitSamples", "LegEvents", "LegSamples", "WalkerGaitTracker",
+__all__ = ["MIN_STANCE_S", "MIN_SWING_S", "TOE_OFF_FORCE_N", "Energetics", "GaitSamples", "LegEvents", "LegSamples", "WalkerGaitTracker",
            "contact_from_force", "short_touches", "gait_report", "symmetry_index", "walker_sides"]

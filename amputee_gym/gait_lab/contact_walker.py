@@ -174,7 +174,8 @@ class ContactGaitTracker:
         model's); ``kinetics``: with the joints' angles, moments and powers over the gait
         cycle measured against their normative curves (``human_likeness["curves"]``,
         ``["gait_profile_score_sagittal_deg"]``: :func:`~.sheet.curve_likeness`; about 0.2 ms a
-        sample of every second solver step); ``metabolic_J``: a walker with muscles' metabolic
+        sample of every second solver step) and the reflex person's targets stride by stride
+        (``targets``: :func:`~.targets.gait_targets`); ``metabolic_J``: a walker with muscles' metabolic
         energy [J] over the episode (default: the ledger's since the record began)."""
         t, ch = self.sim.samples.arrays()
         cs, m = self.sim.cs, self.sim.model
@@ -196,11 +197,17 @@ class ContactGaitTracker:
             if kinetics:
                 from .sheet import curve_likeness, joint_cycles
 
-                rep["human_likeness"].update(curve_likeness(joint_cycles(self, rep, mass)))
+                cycles = joint_cycles(self, rep, mass)
+                rep["human_likeness"].update(curve_likeness(cycles))
         elif len(rep["sides"]) == 2:  # two legs, neither a prosthesis (walker_sides): the able-bodied twin
             rep["human_likeness"] = able_bodied_likeness(rep, rep["leg_length_m"], rep["body_weight_N"], m.gravity)
             if kinetics:
                 from .sheet import able_bodied_curve_likeness, joint_cycles
 
-                rep["human_likeness"].update(able_bodied_curve_likeness(joint_cycles(self, rep, mass)))
+                cycles = joint_cycles(self, rep, mass)
+                rep["human_likeness"].update(able_bodied_curve_likeness(cycles))
+        if kinetics and "human_likeness" in rep:
+            from .targets import gait_targets
+
+            rep["targets"] = gait_targets(self, mass, cycles.body_path)
         return rep

@@ -28,6 +28,9 @@ TOE_OFF_FORCE_N = 20.0
 #: the ground in swing (a stumble), not a stance: a walking stance lasts several times
 #: longer (0.5-0.8 s in the gait lab's references), a swing foot's scuff a few solver steps
 MIN_STANCE_S = 0.1
+#: a foot with contact forces off the ground for less than this [s] bounced within its stance,
+#: and did not swing: a walking swing lasts 0.35-0.5 s
+MIN_SWING_S = 0.1
 
 
 @dataclass
@@ -105,12 +108,14 @@ def crossings(t: np.ndarray, f: np.ndarray, level: float) -> tuple[list[float], 
 
 
 def contact_from_force(t: np.ndarray, normal_force_N: np.ndarray, threshold_N: float = TOE_OFF_FORCE_N,
-                       min_stance_s: float = MIN_STANCE_S) -> tuple[list[float], list[float]]:
+                       min_stance_s: float = MIN_STANCE_S,
+                       min_swing_s: float = MIN_SWING_S) -> tuple[list[float], list[float]]:
     """(heel strikes, toe-offs) [s] of a foot with contact forces: where its normal force
-    rises to ``threshold_N`` and where it falls below it (20 N, :data:`TOE_OFF_FORCE_N`),
-    leaving out each span above it shorter than ``min_stance_s`` [s] (a swing foot's touch,
-    :func:`short_touches`; 0 keeps every span)."""
-    strikes, offs, _ = _spans(t, normal_force_N, threshold_N, min_stance_s)
+    rises to ``threshold_N`` and where it falls below it (20 N, :data:`TOE_OFF_FORCE_N`).
+    A span above it shorter than ``min_stance_s`` [s] is left out (a swing foot's touch,
+    :func:`short_touches`); then two spans less than ``min_swing_s`` [s] apart are one stance
+    (the foot bounced). 0 for either keeps every span as it is."""
+    strikes, offs, _ = _spans(t, normal_force_N, threshold_N, min_stance_s, min_swing_s)
     return strikes, offs
 
 
@@ -118,26 +123,33 @@ def short_touches(t: np.ndarray, normal_force_N: np.ndarray, threshold_N: float 
                   min_stance_s: float = MIN_STANCE_S) -> list[float]:
     """The start times [s] of the spans above ``threshold_N`` [N] that end within
     ``min_stance_s`` [s]: the touches :func:`contact_from_force` leaves out."""
-    return _spans(t, normal_force_N, threshold_N, min_stance_s)[2]
+    return _spans(t, normal_force_N, threshold_N, min_stance_s, 0.0)[2]
 
 
-def _spans(t, f, threshold_N: float, min_stance_s: float) -> tuple[list[float], list[float], list[float]]:
+def _spans(t, f, threshold_N: float, min_stance_s: float,
+           min_swing_s: float) -> tuple[list[float], list[float], list[float]]:
     if not (math.isfinite(threshold_N) and threshold_N > 0):
         raise ValueError(f"threshold_N={threshold_N!r} must be a positive force [N]")
-    if not (math.isfinite(min_stance_s) and min_stance_s >= 0):
-        raise ValueError(f"min_stance_s={min_stance_s!r} must be a duration [s] of 0 or more")
+    for name, v in (("min_stance_s", min_stance_s), ("min_swing_s", min_swing_s)):
+        if not (math.isfinite(v) and v >= 0):
+            raise ValueError(f"{name}={v!r} must be a duration [s] of 0 or more")
     up, down = crossings(t, f, threshold_N)
-    # the crossings of one level alternate: a span above it is an upward crossing and the
-    # downward one after it (or none, if the samples end first)
-    strikes, offs, short = [], list(down), []
+    # the crossings of one level alternate: a span above it runs from an upward crossing (or
+    # the samples' start) to the downward one after it (or the samples' end: None)
+    spans: list[list[float | None]] = []
+    if down and (not up or down[0] < up[0]):
+        spans.append([None, down[0]])
     for u in up:
-        d = next((x for x in down if x > u), None)
-        if d is not None and d - u < min_stance_s:
-            short.append(u)
-            offs.remove(d)
+        spans.append([u, next((x for x in down if x > u), None)])
+    short = [u for u, d in spans if u is not None and d is not None and d - u < min_stance_s]
+    kept = [sp for sp in spans if not (sp[0] is not None and sp[1] is not None and sp[1] - sp[0] < min_stance_s)]
+    merged: list[list[float | None]] = []
+    for sp in kept:
+        if merged and merged[-1][1] is not None and sp[0] - merged[-1][1] < min_swing_s:
+            merged[-1][1] = sp[1]
         else:
-            strikes.append(u)
-    return strikes, offs, short
+            merged.append(list(sp))
+    return ([u for u, _ in merged if u is not None], [d for _, d in merged if d is not None], short)
 
 
 def _vertex(t: np.ndarray, y: np.ndarray, i: int) -> float:
