@@ -35,6 +35,9 @@ WALKER2D = "Walker2d-v5"
 HIP = "AmputeeWalk-v1 hip"
 TRUNK = "AmputeeWalkTrunk-v1 body"
 MUSCLE = "AmputeeWalkTrunk-v1 muscle excitations"
+REFLEX = "AmputeeWalkTrunk-v1 muscle, reflex person"
+BASELINE_MUSCLE = "baseline AmputeeWalkTrunk-v1 muscle excitations"
+BASELINE_REFLEX = "baseline AmputeeWalkTrunk-v1 muscle, reflex person"
 BASELINE_HIP = "baseline AmputeeWalk-v1 hip"
 BASELINE_TRUNK = "baseline AmputeeWalkTrunk-v1 body"
 #: the control period [s] and solver step [s] of our envs' cases (a finer step cannot buy the figure)
@@ -83,8 +86,16 @@ register_case(TRUNK, "gym_case",
 register_case(MUSCLE, "gym_case",
               {"env_id": "AmputeeWalkTrunk-v1",
                "env_kwargs": dict(_OUR_KWARGS, model="amputee_walker_muscle", action_mode="excitations")},
-              description="the muscle walker, excitations mode (10 Hill muscles stepped in Python), control_dt "
+              description="the muscle walker, excitations mode (10 Hill muscles, their step compiled), control_dt "
                           "20 ms, sim_dt 2 ms, random actions in ±0.2 (excitations 0.4-0.6)")
+_REFLEX_KWARGS = dict(_OUR_KWARGS, model="amputee_walker_muscle", action_mode="damping", person="reflex")
+register_case(REFLEX, "gym_case", {"env_id": "AmputeeWalkTrunk-v1", "env_kwargs": _REFLEX_KWARGS},
+              description="the muscle walker, damping mode, the reflex person (published gains) setting the "
+                          "excitations each solver step, random damping actions in ±0.2")
+for _name, _kw in ((BASELINE_MUSCLE, dict(_OUR_KWARGS, model="amputee_walker_muscle", action_mode="excitations")),
+                   (BASELINE_REFLEX, _REFLEX_KWARGS)):
+    register_case(_name, "gym_case", {"env_id": "AmputeeWalkTrunk-v1", "env_kwargs": _kw}, tree="baseline",
+                  description=f"the baseline checkout's {_name.removeprefix('baseline ')}, same settings")
 register_case(BASELINE_HIP, "gym_case",
               {"env_id": "AmputeeWalk-v1", "env_kwargs": dict(_OUR_KWARGS, action_mode="hip")}, tree="baseline", description="the baseline checkout's default env, same settings")
 register_case(BASELINE_TRUNK, "gym_case",

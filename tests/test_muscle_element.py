@@ -243,9 +243,12 @@ def test_a_state_saved_before_muscles_loads_with_no_metabolic_energy(tmp_path):
     assert State.load(tmp_path / "old.npz").energy.metabolic == 0.0
 
 
-def test_a_fibre_that_cannot_balance_stops_the_step_naming_the_muscle():
-    from amputee_gym.solver.muscles import MuscleStepError
+@pytest.mark.parametrize("compiled", [True, False], ids=["compiled", "python"])
+def test_a_fibre_that_cannot_balance_stops_the_step_naming_the_muscle(compiled):
+    from amputee_gym.solver.muscles import MuscleStepError, _compiled_row
     sim = Simulator(model_from_dict(rig()), Settings(dt=0.002))
+    assert sim.muscles.compiled
+    sim.muscles.compiled = compiled
     s = sim.reset()
     p = s.p.copy()
     p[sim.cs.param("ext.excitation")] = 1.0
@@ -253,5 +256,6 @@ def test_a_fibre_that_cannot_balance_stops_the_step_naming_the_muscle():
     from dataclasses import replace
     item = sim.muscles.items[0]
     sim.muscles.items[0] = replace(item, unit=replace(item.unit, tendon_slack_length=0.5))
+    sim.muscles._prm[0] = _compiled_row(sim.muscles.items[0])  # the compiled step's copy of the unit
     with pytest.raises(MuscleStepError, match="muscle 'ext'"):
         sim.step()

@@ -37,7 +37,8 @@ GENERATOR_VERSION = "12"
 STEP_SOURCE = Path(__file__).with_name("hht_step.c")
 # read once at import, so that a process keeps building and keying the step its own
 # ctypes signatures were written for, even if the file is edited while it runs
-STEP_TEXT = STEP_SOURCE.read_text() + "\n" + STEP_SOURCE.with_name("control_step.c").read_text()
+STEP_TEXT = (STEP_SOURCE.read_text() + "\n" + STEP_SOURCE.with_name("control_step.c").read_text() + "\n"
+             + (Path(__file__).parents[1] / "muscle" / "muscle_step.c").read_text())
 TERRAIN_TEXT = STEP_SOURCE.with_name("terrain.c").read_text()
 
 
@@ -341,6 +342,11 @@ class CompiledSystem:
         self.work_names: list[str] = list(meta.get("work", ()))
         #: whether the kernels read the terrain (a model with ground contact)
         self.uses_terrain: bool = bool(meta.get("terrain", False))
+        ms = fns["_lib"].muscle_step
+        ms.argtypes = [ctypes.c_int] + [ctypes.c_void_p] * 7 + [ctypes.c_double, ctypes.c_void_p]
+        ms.restype = ctypes.c_int
+        #: ``muscle/muscle_step.c::muscle_step``: the muscles' step (solver/muscles.py)
+        self.muscle_step_fn = ms
         bind = fns["_lib"].terrain_bind
         bind.argtypes = [ctypes.c_void_p]
         bind.restype = None

@@ -12,6 +12,13 @@ muscle–tendon length and speed the step ended at:
 - the metabolic rate (Umberger et al. 2003/2010, ``muscle/metabolics.py``) at the new state,
   times the step, is booked in ``EnergyLedger.metabolic`` [J].
 
+Where every unit has Geyer & Herr's curves, a first-order activation, a compliant tendon and
+fibre damping (the shipped muscle walkers' units), the step runs compiled
+(``muscle/muscle_step.c``, one call for all the muscles): the same operations as the Python
+step, whose fibre lengths it matches to the root solver's tolerance (its Brent iterates are
+its own, SciPy's brentq the Python step's). ``Muscles.compiled`` says which runs; the Python
+step stays as the reference (``Muscles(cs, elements, compiled=False)``).
+
 The fibre lags the skeleton by one step; docs/results.md §18 measures what that costs against
 a 0.1 ms step (a passive drop's ledger: 11 % at 2 ms, 0.6 % at 0.1 ms). For energy studies,
 take a step of 0.1 ms. The metabolic energy leaves out the whole body's basal rate
@@ -57,10 +64,21 @@ class MuscleIndex:
     a_speed: int
 
 
-class Muscles:
-    """The muscle elements of a compiled model, and their step."""
+def compiled_form(unit: "MuscleTendonUnit") -> bool:
+    """Whether the compiled step (``muscle/muscle_step.c``) takes ``unit``: Geyer & Herr's
+    curves, a first-order activation, a compliant tendon and fibre damping."""
+    from ..muscle.activation import FirstOrderActivation
+    from ..muscle.curves import GeyerHerr2010
 
-    def __init__(self, cs: "CompiledSystem", elements: list["MuscleTendon"]):
+    return (isinstance(unit.curves, GeyerHerr2010) and isinstance(unit.activation, FirstOrderActivation)
+            and not unit.rigid_tendon and unit.fiber_damping > 0.0)
+
+
+class Muscles:
+    """The muscle elements of a compiled model, and their step (compiled where
+    :func:`compiled_form` takes every unit and ``compiled``; else in Python)."""
+
+    def __init__(self, cs: "CompiledSystem", elements: list["MuscleTendon"], compiled: bool = True):
         from ..muscle import Umberger2010
 
         L = cs.aux_layout
@@ -69,6 +87,23 @@ class Muscles:
                                   cs.param(f"{el.name}.activation"), cs.param(f"{el.name}.fiber_length"),
                                   L.index(f"{el.name}.length"), L.index(f"{el.name}.lengthening_speed"))
                       for el in elements]
+        self._fn = getattr(cs, "muscle_step_fn", None)
+        #: whether the step runs compiled (it can be set False, for the Python reference)
+        self.compiled = bool(compiled and self.items and self._fn is not None
+                             and all(compiled_form(m.unit) for m in self.items))
+        if self.items:
+            self._prm = np.ascontiguousarray([_compiled_row(m) for m in self.items] if self.compiled else [],
+                                             dtype=float)
+            mo = self.metabolics
+            self._opt = np.array([mo.aerobic_factor, mo.use_bhargava_recruitment_model,
+                                  mo.include_negative_mechanical_work, mo.forbid_negative_total_power,
+                                  mo.enforce_minimum_heat_rate_per_muscle], dtype=float)
+            self._i_u = np.array([m.i_u for m in self.items], dtype=np.intp)
+            self._i_a = np.array([m.i_a for m in self.items], dtype=np.intp)
+            self._i_l = np.array([m.i_l for m in self.items], dtype=np.intp)
+            self._a_length = np.array([m.a_length for m in self.items], dtype=np.intp)
+            self._a_speed = np.array([m.a_speed for m in self.items], dtype=np.intp)
+            self._energy = np.zeros(1)
 
     def __bool__(self) -> bool:
         return bool(self.items)
@@ -101,6 +136,8 @@ class Muscles:
         """Step each muscle's activation and fibre over the solver step of ``h`` [s] that
         ended at ``s`` (its kernel outputs ``aux``); write them into ``s.p``; return the
         metabolic energy [J] of the step."""
+        if self.compiled:
+            return self._advance_compiled(s, h, aux)
         raw = aux["raw"]
         p = s.p.copy()
         velocities = []
@@ -116,3 +153,39 @@ class Muscles:
         s.p = p
         s.clear_cache()
         return h * sum(o["metabolic_total"] for o in self.rates(p, aux, velocities).values())
+
+    def _advance_compiled(self, s: "State", h: float, aux: dict[str, Any]) -> float:
+        """:meth:`advance` by ``muscle_step.c``; a muscle it cannot step is stepped by the
+        Python reference, which names what is wrong."""
+        if not (h > 0.0 and np.isfinite(h)):
+            raise ValueError(f"the muscles' step: h = {h!r} must be a positive number of seconds")
+        raw = aux["raw"]
+        p = s.p.copy()
+        u = np.ascontiguousarray(p[self._i_u])
+        a = np.ascontiguousarray(p[self._i_a])
+        l_m = np.ascontiguousarray(p[self._i_l])
+        l_mtu = np.ascontiguousarray(raw[self._a_length], dtype=float)
+        v_mtu = np.ascontiguousarray(raw[self._a_speed], dtype=float)
+        rc = self._fn(len(self.items), self._prm.ctypes.data, self._opt.ctypes.data, u.ctypes.data, a.ctypes.data,
+                      l_m.ctypes.data, l_mtu.ctypes.data, v_mtu.ctypes.data, float(h), self._energy.ctypes.data)
+        if rc:
+            m = self.items[rc - 1]
+            try:
+                m.unit.step(float(u[rc - 1]), float(p[m.i_a]), float(p[m.i_l]), float(l_mtu[rc - 1]),
+                            float(v_mtu[rc - 1]), h)
+            except ValueError as exc:
+                raise ValueError(f"muscle {m.name!r}: {exc}") from None
+            raise ValueError(f"muscle {m.name!r}: the compiled step found no fibre length that balances the tendon "
+                             f"(l_MTU = {float(l_mtu[rc - 1]):.6g} m)")
+        p[self._i_a], p[self._i_l] = a, l_m
+        s.p = p
+        s.clear_cache()
+        return float(self._energy[0])
+
+
+def _compiled_row(m: MuscleIndex) -> list[float]:
+    """A unit's row of ``muscle_step.c``'s parameters (its ``MS_*`` order)."""
+    u, c = m.unit, m.unit.curves
+    return [u.max_isometric_force, u.optimal_fiber_length, u.tendon_slack_length, u.max_contraction_velocity,
+            u.fiber_width, u.fiber_damping, u.activation.tau, c.w, c.c, c.K, c.N, c.tendon_reference_strain,
+            m.fibres.ratio_slow_twitch_fibers, m.fibres.mass(u), u.fiber_width ** 2]
