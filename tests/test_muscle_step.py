@@ -127,5 +127,16 @@ def test_an_excitation_outside_0_1_is_refused_by_name(walk):
     p[c.items[0].i_u] = 1.5
     with pytest.raises(ValueError, match=rf"muscle {c.items[0].name!r}.*excitation u = 1.5"):
         c.advance(_State(p), 2e-3, walk.sim.aux())
-    with pytest.raises(ValueError, match="h = "):
-        c.advance(_State(np.array(walk.sim.state.p, dtype=float)), 0.0, walk.sim.aux())
+    for h in (-1e-3, float("nan")):
+        with pytest.raises(ValueError, match="h = "):
+            c.advance(_State(np.array(walk.sim.state.p, dtype=float)), h, walk.sim.aux())
+
+
+def test_a_substep_of_no_length_leaves_the_muscles_as_they_are(walk):
+    # an event located at a substep's start leaves a substep of 0 s; stepping the fibres over
+    # it refused the step, and the episode ended as a solver failure
+    for muscles in _pair(walk):
+        p = np.array(walk.sim.state.p, dtype=float)
+        s = _State(p.copy())
+        assert muscles.advance(s, 0.0, walk.sim.aux()) == 0.0
+        assert np.array_equal(s.p, p)

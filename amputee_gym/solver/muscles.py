@@ -135,7 +135,10 @@ class Muscles:
     def advance(self, s: "State", h: float, aux: dict[str, Any]) -> float:
         """Step each muscle's activation and fibre over the solver step of ``h`` [s] that
         ended at ``s`` (its kernel outputs ``aux``); write them into ``s.p``; return the
-        metabolic energy [J] of the step."""
+        metabolic energy [J] of the step. A step of no length (an event located at the
+        substep's start) leaves them as they are and spends nothing."""
+        if h == 0.0:
+            return 0.0
         if self.compiled:
             return self._advance_compiled(s, h, aux)
         raw = aux["raw"]
