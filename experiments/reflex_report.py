@@ -52,7 +52,7 @@ def one(job: tuple) -> dict:
         walk = ReflexWalk("able_walker_muscle", gait=True)
         r = walk.run(pendulum_start(walk, speed, seed), seconds, entry["gains"])
         rep = walk.report(kinetics=True) if r.time_s >= 2.0 else {}
-        walked = {"time_s": r.time_s, "fell": r.fell}
+        walked = {"time_s": r.time_s, "fell": r.fell, "why": r.why}
     else:
         import tune_reflex as T
 
@@ -62,7 +62,7 @@ def one(job: tuple) -> dict:
         action = np.asarray(entry.get("damping_action") or [0.0, 0.0], dtype=np.float32)
         res = T.episode(env, T.walking_state(speed, seed), entry["gains"], seconds, seed, action)
         rep = env.gait_report(kinetics=True) if res["time_s"] >= 2.0 else {}
-        walked = {"time_s": res["time_s"], "fell": res["fell"]}
+        walked = {"time_s": res["time_s"], "fell": res["fell"], "why": res["why"]}
     return {"seed": seed, **walked, "speed_m_s": rep.get("speed_m_s", float("nan")),
             "cot_metabolic_J_kg_m": rep.get("cost_of_transport_metabolic_J_kg_m", float("nan")),
             "rows": _rows(rep), "targets": rep.get("targets")}
@@ -120,7 +120,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{body} at {speed} m/s, {a.seconds:g} s from seeds {FIRST_SEED}-{FIRST_SEED + a.seeds - 1}: "
           f"walked {len(walked)} of {len(eps)}")
     for e in eps:
-        print(f"  seed {e['seed']}: {'walked' if not e['fell'] else 'fell at %.2f s' % e['time_s']}, "
+        print(f"  seed {e['seed']}: {'walked' if not e['fell'] else 'fell at %.2f s (%s)' % (e['time_s'], e['why'])}, "
               f"{e['speed_m_s']:.3f} m/s, COT_met {e['cot_metabolic_J_kg_m']:.2f} J/(kg m)")
     table = {}
     if walked:

@@ -127,8 +127,9 @@ def episode(env, start, gains: dict[str, float], seconds: float, seed: int, acti
             start_cs=None) -> dict:
     """One reflex episode from the walking state ``start`` (of ``start_cs``, another model's
     compiled system of the same skeleton, the trunk walker's by default): its positions,
-    rates and contacts' stick-slip state carried over. Its time walked [s], whether it fell,
-    its hip's mean speed [m/s] and its metabolic energy [J]."""
+    rates and contacts' stick-slip state carried over. Its time walked [s], whether it fell
+    (and ``why``: the env's termination), its hip's mean speed [m/s] and its metabolic
+    energy [J]."""
     from amputee_gym.control.reflex import ReflexGains
     from amputee_gym.solver.simulator import active_rows, consistent_accelerations
 
@@ -150,15 +151,16 @@ def episode(env, start, gains: dict[str, float], seconds: float, seed: int, acti
     hip = env.body.hip_xy[0]
     x0, e0, t0 = float(env.sim.aux()["q"][hip]), env.sim.state.energy.metabolic, env.sim.state.t
     a = np.zeros(env.action_space.shape, dtype=np.float32) if action is None else action
-    fell = False
+    fell, info = False, {}
     for _ in range(int(round(seconds / env.control_dt))):
-        _o, _r, fell, _t, _i = env.step(a)
+        _o, _r, fell, _t, info = env.step(a)
         if fell:
             break
     t = env.sim.state.t - t0
     dx = float(env.sim.aux()["q"][hip]) - x0
     return {"time_s": t, "fell": bool(fell), "speed_m_s": dx / t if t > 0 else 0.0,
-            "metabolic_J": env.sim.state.energy.metabolic - e0, "distance_m": dx}
+            "metabolic_J": env.sim.state.energy.metabolic - e0, "distance_m": dx,
+            "why": info.get("termination") if fell else None}
 
 
 def start_point(path: Path | None, body: str) -> np.ndarray:
@@ -199,7 +201,7 @@ def cost(x: np.ndarray) -> tuple[float, list[dict]]:
             if _WORKER["body"] == "able":
                 w = _WORKER["walk"].run(start, T, to_gains(x))
                 r = {"time_s": w.time_s, "fell": w.fell, "speed_m_s": w.speed_m_s, "metabolic_J": w.metabolic_J,
-                     "distance_m": w.distance_m}
+                     "distance_m": w.distance_m, "why": w.why}
             else:
                 r = episode(_WORKER["env"], start, to_gains(x), T, seed, to_action(x))
         except Exception as exc:  # a failed solver step ends the episode as a fall
