@@ -1,10 +1,12 @@
 """The reflex person's walks and gait-lab report on held-out starts.
 
-    python -m experiments.reflex_report GAINS.json [--body able|amputee] [--seeds N] [--seconds S]
-                                        [--speed V] [--workers W] [--json OUT]
+    python -m experiments.reflex_report GAINS.json [GAINS.json ...] [--body able|amputee] [--seeds N]
+                                        [--seconds S] [--speed V] [--workers W] [--json OUT]
 
 Runs the gains of GAINS.json (a ``best.json`` of ``experiments/tune_reflex.py`` or a
-``configs/reflex/*.json``; an amputee's file carries the hydraulic's setting too) from N
+``configs/reflex/*.json``; an amputee's file carries the hydraulic's setting too; several
+files are speed nodes, and the gains at ``--speed`` are interpolated between them,
+``control.reflex.gains_between``, the hydraulic's setting linearly) from N
 starts seeded 1000, 1001, … (never a tuning seed), S seconds each (default 20),
 and reports per episode whether it walked the whole time, its stride-averaged speed and
 metabolic cost of transport, and over the episodes that walked the gait lab's human-likeness
@@ -91,7 +93,7 @@ def targets_over(walks: list[dict]) -> dict | None:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("gains", type=Path)
+    ap.add_argument("gains", type=Path, nargs="+", help="a gains file, or several: speed nodes")
     ap.add_argument("--body", choices=("able", "amputee"), default=None,
                     help="which body (default: the file's own 'body', else the amputee)")
     ap.add_argument("--seeds", type=int, default=20)
@@ -102,17 +104,37 @@ def main(argv: list[str] | None = None) -> int:
     a = ap.parse_args(argv)
     if not (1 <= a.seeds <= 1000 and 2.0 <= a.seconds <= 120.0 and 1 <= a.workers <= 64):
         ap.error("--seeds in [1, 1000], --seconds in [2, 120], --workers in [1, 64]")
-    try:
-        entry = json.loads(a.gains.read_text())
-        from amputee_gym.control.reflex import ReflexGains
+    from amputee_gym.control.reflex import ReflexGains, gains_between
 
-        ReflexGains.check_mapping(entry["gains"])
-    except (OSError, ValueError, KeyError, TypeError) as exc:
-        ap.error(f"{a.gains}: not a gains file ({exc})")
+    entries = []
+    for path in a.gains:
+        try:
+            entry = json.loads(path.read_text())
+            ReflexGains.check_mapping(entry["gains"])
+            entries.append(entry)
+        except (OSError, ValueError, KeyError, TypeError) as exc:
+            ap.error(f"{path}: not a gains file ({exc})")
+    bodies = {e.get("body", "amputee") for e in entries}
+    if len(bodies) > 1:
+        ap.error(f"the gains files are of several bodies {sorted(bodies)}; give one body's")
+    entry = entries[0]
     body = a.body or entry.get("body", "amputee")
+    if len(entries) > 1 and a.speed is None:
+        ap.error("several gains files are speed nodes: give --speed, the speed to interpolate at")
     speed = a.speed if a.speed is not None else float(entry.get("speed_m_s", 1.1))
     if not 0.5 <= speed <= 2.0:
         ap.error(f"--speed {speed}: give 0.5 to 2 m/s")
+    if len(entries) > 1:
+        try:
+            nodes = [(float(e["speed_m_s"]), e["gains"]) for e in entries]
+            entry = {"body": body, "speed_m_s": speed, "gains": gains_between(nodes, speed)}
+        except (KeyError, TypeError, ValueError) as exc:
+            ap.error(f"the speed nodes: {exc}")
+        actions = [(float(e["speed_m_s"]), e.get("damping_action")) for e in entries]
+        if body == "amputee" and all(act is not None for _, act in actions):
+            actions.sort()
+            v = [x for x, _ in actions]
+            entry["damping_action"] = [float(np.interp(speed, v, [act[i] for _, act in actions])) for i in range(2)]
     jobs = [(entry, body, FIRST_SEED + k, a.seconds, speed) for k in range(a.seeds)]
     with mp.get_context("forkserver").Pool(a.workers) as pool:
         eps = pool.map(one, jobs)

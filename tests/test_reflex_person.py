@@ -9,7 +9,7 @@ import types
 import numpy as np
 import pytest
 
-from amputee_gym.control.reflex import DELAYS_S, DelayLine, ReflexController, ReflexGains
+from amputee_gym.control.reflex import DELAYS_S, DelayLine, ReflexController, ReflexGains, gains_between
 
 
 @pytest.fixture(scope="module")
@@ -322,6 +322,27 @@ def test_the_default_gains_are_the_published_ones_per_maximum_force():
     assert g.l_off_ta == pytest.approx(0.72)
     assert g.kp_trunk == pytest.approx(1.0 / np.deg2rad(30.0)) and g.lean_ref_rad == pytest.approx(np.deg2rad(6.0))
     assert (DELAYS_S["hip"], DELAYS_S["knee"], DELAYS_S["ankle"]) == (0.005, 0.010, 0.020)
+
+
+def test_gains_between_speed_nodes_interpolate_each_gains_logarithm():
+    slow = {"G_sol": 1.0, "k_lean": 2.0}
+    fast = {"G_sol": 4.0, "k_lean": 0.5, "p_vas": 0.02}
+    nodes = [(1.3, fast), (0.8, slow)]  # in any order
+    mid = gains_between(nodes, 1.05)  # halfway: the geometric mean of the two
+    assert mid["G_sol"] == pytest.approx(2.0, rel=1e-12) and mid["k_lean"] == pytest.approx(1.0, rel=1e-12)
+    # a gain one node leaves out is the published one there
+    assert mid["p_vas"] == pytest.approx(np.sqrt(ReflexGains().p_vas * 0.02), rel=1e-12)
+    quarter = gains_between(nodes, 0.925)
+    assert quarter["G_sol"] == pytest.approx(4.0 ** 0.25, rel=1e-12)
+    assert gains_between(nodes, 0.8) == ReflexGains.from_mapping(slow).as_dict()  # a node: its own gains
+    assert gains_between([(1.1, slow)], 1.1)["G_sol"] == 1.0
+    for bad, fragment in (([(0.8, slow), (1.3, fast)], "outside the nodes' range"),
+                          ([(0.8, slow), (0.8, fast)], "two nodes at one speed"),
+                          ([(0.8, {"G_sol": -1.0}), (1.3, fast)], "not positive"),
+                          ([(0.8, {"G_nope": 1.0}), (1.3, fast)], "unknown"),
+                          ([], "at least one")):
+        with pytest.raises(ValueError, match=fragment):
+            gains_between(bad, 1.4 if "range" in fragment else 1.0)
 
 
 def test_the_tuning_refuses_to_unpickle_a_state_others_can_write(tmp_path):

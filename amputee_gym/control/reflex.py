@@ -49,7 +49,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, fields, replace
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 
@@ -150,6 +150,39 @@ class ReflexGains:
 
     def as_dict(self) -> dict[str, float]:
         return asdict(self)
+
+
+def gains_between(nodes: "Sequence[tuple[float, dict[str, float]]]", speed_m_s: float) -> dict[str, float]:
+    """The gains at ``speed_m_s`` [m/s] from gain sets tuned at speed nodes (``nodes``:
+    (speed [m/s], gains) pairs, each gains mapping as :meth:`ReflexGains.from_mapping` takes
+    it): each gain's logarithm interpolated linearly in speed between the two nodes that
+    bracket it (a node's own gains at its speed). A reflex gait has its own speed and takes
+    no command, so a speed between the nodes gets gains between theirs. Refused: a speed
+    outside the nodes' range, two nodes at one speed, a gain of either node that is not
+    positive (its logarithm is what is interpolated)."""
+    if not nodes:
+        raise ValueError("gains_between: give at least one (speed [m/s], gains) node")
+    pts = sorted(((float(v), dict(g)) for v, g in nodes), key=lambda node: node[0])
+    speeds = [v for v, _ in pts]
+    if len(set(speeds)) != len(speeds):
+        raise ValueError(f"gains_between: two nodes at one speed among {speeds} m/s")
+    for v, g in pts:
+        ReflexGains.check_mapping(g)
+    v = float(speed_m_s)
+    if not (is_number(v) and speeds[0] <= v <= speeds[-1]):
+        raise ValueError(f"gains_between: speed {speed_m_s!r} m/s lies outside the nodes' range "
+                         f"[{speeds[0]:g}, {speeds[-1]:g}] m/s; tune a node there")
+    k = max(i for i, x in enumerate(speeds) if x <= v)
+    if speeds[k] == v:
+        return ReflexGains.from_mapping(pts[k][1]).as_dict()
+    (v0, g0), (v1, g1) = pts[k], pts[k + 1]
+    a, b = ReflexGains.from_mapping(g0).as_dict(), ReflexGains.from_mapping(g1).as_dict()
+    bad = sorted(n for n in a if not (a[n] > 0.0 and b[n] > 0.0))
+    if bad:
+        raise ValueError(f"gains_between: gains {bad} are not positive at both nodes ({v0:g} and {v1:g} m/s); "
+                         "their logarithms are interpolated")
+    w = (v - v0) / (v1 - v0)
+    return {n: float(math.exp((1.0 - w) * math.log(a[n]) + w * math.log(b[n]))) for n in a}
 
 
 class DelayLine:
