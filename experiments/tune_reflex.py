@@ -116,13 +116,6 @@ def _init(speed: float, seconds: float, body: str = "amputee") -> None:
     _WORKER["mass_kg"] = float(env.model.walker.body_mass_kg)
 
 
-def contact_state_params(cs) -> list[str]:
-    """The runtime parameters that hold the contacts' stick-slip state (``<contact>.stick``,
-    ``.dir``, ``.anchor_x``, ``.anchor_y``): a state's, not the model's."""
-    contacts = [el.name for el in cs.model.elements if el.STICK_SLIP]
-    return [f"{c}.{k}" for c in contacts for k in ("stick", "dir", "anchor_x", "anchor_y")]
-
-
 def episode(env, start, gains: dict[str, float], seconds: float, seed: int, action: np.ndarray | None = None,
             start_cs=None) -> dict:
     """One reflex episode from the walking state ``start`` (of ``start_cs``, another model's
@@ -131,21 +124,11 @@ def episode(env, start, gains: dict[str, float], seconds: float, seed: int, acti
     (and ``why``: the env's termination), its hip's mean speed [m/s] and its metabolic
     energy [J]."""
     from amputee_gym.control.reflex import ReflexGains
-    from amputee_gym.solver.simulator import active_rows, consistent_accelerations
+    from amputee_gym.solver.start import carry_state
 
-    start_cs = start_cs or trunk_cs()
     env.reset(seed=seed)
     env.sim.neural.gains = ReflexGains.from_mapping(gains)
-    s = env.sim.get_state()
-    s.z, s.zd, s.active, s.contact = start.z.copy(), start.zd.copy(), start.active, start.contact
-    s.p = s.p.copy()
-    for name in contact_state_params(env.cs):  # each contact's stick-slip state: its mode and anchor
-        s.p[env.cs.param(name)] = start.p[start_cs.param(name)]
-    s.neural = None
-    s.clear_cache()
-    env.sim.muscles.equilibrate(s.p, env.cs.aux(s.z, s.zd, s.p))
-    s.zdd, s.lam = consistent_accelerations(env.cs, s.z, s.zd, s.p, active_rows(env.cs, s.active))
-    env.sim.set_state(s)
+    carry_state(env.sim, start, start_cs or trunk_cs())
     if env.gait is not None:  # the gait lab's record starts at the walking start
         env.gait.reset_streams(env.sim.state)
     hip = env.body.hip_xy[0]

@@ -384,7 +384,9 @@ def test_a_walking_start_carries_the_contacts_stick_slip_state():
     env.reset(seed=1001)
     T.episode(env, start, {}, 0.0, 1001)
     trunk = T.trunk_cs()
-    names = T.contact_state_params(env.cs)
+    from amputee_gym.solver.start import contact_state_params
+
+    names = contact_state_params(env.cs)
     assert len(names) == 16 and "ball_prosthetic.anchor_x" in names  # four contacts' mode, direction, anchor
     for name in names:
         assert env.sim.state.p[env.cs.param(name)] == start.p[trunk.param(name)], name
@@ -411,3 +413,51 @@ def test_the_tuned_amputee_walks_from_starts_it_was_not_tuned_on():
     for seed in (1000, 1001):
         r = T.episode(env, T.walking_state(1.1, seed), entry["gains"], 10.0, seed, action)
         assert not r["fell"] and r["speed_m_s"] > 0.9, (seed, r)
+
+
+def test_the_envs_walking_start_is_the_tunings_bit_for_bit():
+    """``start="walking"`` starts each episode as experiments/tune_reflex.py's episodes start
+    (the scripted person's state after 4 s at the commanded speed, seeded as the reset, carried
+    onto the muscle walker): the same seed walks the same trajectory, and a saved state
+    continues bit for bit."""
+    import json
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    sys.path.insert(0, str(root / "experiments"))
+    import tune_reflex as T
+
+    from amputee_gym.env.trunk_walk import AmputeeWalkTrunkEnv
+
+    entry = json.loads((root / "configs" / "reflex" / "amputee_1.1.json").read_text())
+    act = np.asarray(entry["damping_action"], dtype=np.float32)
+    env = AmputeeWalkTrunkEnv(model="amputee_walker_muscle", action_mode="damping", gait_samples=False,
+                              start="walking", target_speed_m_s=1.1, reflex_gains=entry["gains"])
+    env.reset(seed=1003)
+    for _ in range(25):
+        env.step(act)
+    saved = env.get_state()
+    for _ in range(25):
+        env.step(act)
+    z_env = env.sim.state.z.copy()
+    ref = AmputeeWalkTrunkEnv(model="amputee_walker_muscle", action_mode="damping", gait_samples=False)
+    r = T.episode(ref, T.walking_state(1.1, 1003), entry["gains"], 1.0, 1003, act)
+    assert not r["fell"] and np.array_equal(z_env, ref.sim.state.z)
+    assert float(env.sim.aux()["q"][env.body.hip_xy[0]]) > 4.0  # it starts where the lead-in ended
+    env.set_state(saved)
+    for _ in range(25):
+        env.step(act)
+    assert np.array_equal(env.sim.state.z, z_env)
+
+
+@pytest.mark.parametrize("kwargs, fragment", [
+    ({"start": "walking"}, "start='walking' is the reflex person's start"),
+    ({"model": "amputee_walker_muscle", "action_mode": "excitations", "start": "walking"}, "start='walking'"),
+    ({"model": "amputee_walker_muscle", "action_mode": "damping", "start": "running"}, "start="),
+])
+def test_a_walking_start_without_the_reflex_person_is_refused(kwargs, fragment):
+    from amputee_gym.env.trunk_walk import AmputeeWalkTrunkEnv
+
+    with pytest.raises(ValueError, match=fragment):
+        AmputeeWalkTrunkEnv(gait_samples=False, **kwargs)

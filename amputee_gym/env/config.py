@@ -256,7 +256,7 @@ class AmputeeWalkTrunkConfig:
     STATE_ARGUMENTS: ClassVar[tuple[str, ...]] = ("model", "formulation", "action_mode", "control_dt", "sim_dt",
                                                   "solver", "observation", "sensing", "randomize", "terrain", "push",
                                                   "target_speed_m_s", "residual_fraction", "damping_bounds",
-                                                  "person", "reflex_gains")
+                                                  "person", "reflex_gains", "start")
 
     action_mode: str = arg("body", "", "what the action sets (muscles.py): hips, body, body+damping, *_targets, "
                            "body_pd, damping, body_residual; a muscle walker's " + ", ".join(EXCITATION_MODES + ("damping",)
@@ -302,7 +302,14 @@ class AmputeeWalkTrunkConfig:
                                                                                           True))
     reflex_gains: Any = arg(None, "", "the reflex person's gains over its defaults (ReflexGains), {name: value}",
                             _reflex_gains, mapping=True)
+    start: str = arg("standing", "", "where an episode starts: standing (the model's start, with its noise), or "
+                     "walking (the reflex person's: the scripted person's state after 4 s of walking at the commanded "
+                     "speed, 1.1 m/s without one, on the torque walker, seeded as the reset, carried onto the muscle "
+                     "walker)", _one_of("start", lambda: START_KINDS))
 
+
+#: the kinds of start of AmputeeWalkTrunk-v1's episodes
+START_KINDS = ("standing", "walking")
 
 #: each env id's argument record
 ENV_CONFIGS: dict[str, type] = {"AmputeeWalk-v1": AmputeeWalkConfig, "AmputeeWalkTrunk-v1": AmputeeWalkTrunkConfig}
@@ -383,6 +390,10 @@ def _check_together(cls: type, given: dict[str, Any]) -> None:
                          f"action_mode={given['action_mode']!r}; leave it None")
     if given.get("reflex_gains") is not None and given.get("person") == "simbicon":
         raise ValueError("reflex_gains applies to person='reflex' only; leave it None")
+    if given.get("start", "standing") == "walking" and (given.get("person") == "simbicon"
+                                                         or given["action_mode"] not in person_modes):
+        raise ValueError(f"start='walking' is the reflex person's start: give a muscle walker in one of the modes "
+                         f"{person_modes} (person='reflex'), or start='standing'")
     fraction = given.get("residual_fraction")
     if fraction is not None and given["action_mode"] not in ("body_residual",) + EXCITATION_RESIDUAL_MODES:
         raise ValueError(f"residual_fraction={short(fraction)} applies to action_mode='body_residual' and the "

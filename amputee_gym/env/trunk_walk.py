@@ -56,6 +56,11 @@ HEALTHY_HIP_HEIGHT = 0.6
 MAX_SIM_DT_S = 5e-3
 
 
+#: the walking start's lead-in [s], and its speed [m/s] without a commanded speed
+WALKING_LEAD_IN_S = 4.0
+WALKING_START_SPEED_M_S = 1.1
+
+
 class AmputeeWalkTrunkEnv(WalkerEnvCore):
     r"""The amputee walker with a trunk and feet, driven by its muscles. The reference
     of each part is ``docs/environments.md``.
@@ -128,7 +133,7 @@ class AmputeeWalkTrunkEnv(WalkerEnvCore):
                  target_speed_m_s: float | tuple[float, float] | None = None, push: Any = None,
                  randomize: dict[str, Any] | None = None, observation: str | None = None,
                  sensing: dict[str, Any] | None = None, residual_fraction: Any = None, person: str | None = None,
-                 reflex_gains: dict[str, float] | None = None):
+                 reflex_gains: dict[str, float] | None = None, start: str = "standing"):
         self._kwargs = {k: v for k, v in locals().items() if k not in ("self", "__class__")}
         args = checked_arguments(self.CONFIG, self._kwargs)
         n_sub = check_timing(control_dt, sim_dt, MAX_SIM_DT_S, "the contacts' stiffness needs small steps")
@@ -162,6 +167,14 @@ class AmputeeWalkTrunkEnv(WalkerEnvCore):
                              "muscles: give person='reflex'"))
         if reflex_gains is not None and self.person != "reflex":
             raise ValueError("reflex_gains applies to person='reflex' only; leave it None")
+        if start == "walking" and self.person != "reflex":
+            raise ValueError(f"start='walking' is the reflex person's start (a muscle walker in the damping or residual "
+                             f"modes); model {self.model.name!r} in action_mode={action_mode!r} has "
+                             f"{'no person' if self.person is None else 'the ' + self.person + ' person'}: give "
+                             "start='standing'")
+        #: where an episode starts: ``standing`` or ``walking`` (:meth:`_walking_start`)
+        self.start = start
+        self._lead_envs: dict[float, "AmputeeWalkTrunkEnv"] = {}
         self.cs = compile_model(self.model, formulation)
         self.sim = Simulator(self.cs, Settings(dt=sim_dt, alpha=-0.05, **args["solver"]))
         self.sim.set_terrain(terrain if terrain is not None else Terrain.flat())
@@ -319,10 +332,38 @@ class AmputeeWalkTrunkEnv(WalkerEnvCore):
         if self.sim.neural is not None:
             self.sim.neural.body_weight_N = self.draws.weight_N
             self.sim.neural.residual = {}
+        if self.start == "walking":
+            self._walking_start(seed)
         if self.gait is not None:
             self.gait.reset_streams(self.sim.state)
         obs = self._true_obs()
         return (obs if self.sensing is None else self.sensing.reset(obs, seed)), {}
+
+    def _walking_start(self, seed: int | None) -> None:
+        """The reflex person's walking start (``start="walking"``), as Thatte & Geyer's model
+        starts from a walking state: the scripted person walks the torque walker
+        (``AmputeeWalkTrunk-v1``, damping mode, its nominal setting) for
+        :data:`WALKING_LEAD_IN_S` at the commanded speed (:data:`WALKING_START_SPEED_M_S`
+        without one), from a reset seeded as this one (drawn from this env's generator
+        where the reset has no seed), on level ground; its positions, rates and contacts'
+        stick-slip state are carried onto this env's muscle walker
+        (:func:`~amputee_gym.solver.start.carry_state`), whose parameters (the episode's
+        body and actions) stay its own."""
+        from ..solver.start import carry_state
+
+        v = self.draws.commanded_speed_m_s
+        v = WALKING_START_SPEED_M_S if v is None else float(v)
+        lead = self._lead_envs.get(v)
+        if lead is None:
+            lead = self._lead_envs[v] = AmputeeWalkTrunkEnv(action_mode="damping", target_speed_m_s=v,
+                                                            gait_samples=False)
+        lead.reset(seed=seed if seed is not None else int(self.np_random.integers(2 ** 31 - 1)))
+        a = np.zeros(lead.action_space.shape, dtype=np.float32)
+        for _ in range(int(round(WALKING_LEAD_IN_S / lead.control_dt))):
+            if lead.step(a)[2]:
+                raise RuntimeError(f"start='walking': the scripted person fell in its lead-in at {v:g} m/s (seed "
+                                   f"{seed}); give a commanded speed in 0.8-1.2 m/s, where it walks")
+        carry_state(self.sim, lead.sim.get_state(), lead.cs)
 
     def randomized(self) -> dict[str, float]:
         """The episode's ``randomize`` draws (key -> value, :mod:`~.randomization`); empty without it."""
