@@ -37,6 +37,9 @@ BATTERY_DIR = Path(__file__).resolve().parents[1] / "configs" / "battery"
 _NAME = re.compile(r"^[A-Za-z0-9_-]{1,64}$")
 #: the env arguments a battery may set (the controller sets action_mode)
 ENV_KEYS = ("target_speed_m_s", "terrain", "push", "randomize", "sensing", "damping_bounds", "reset_noise_scale")
+#: the env arguments of who walks, which a battery may set for all its conditions (the
+#: muscle walker and its reflex person, from their walking start)
+BODY_KEYS = ("model", "person", "start", "reflex_gains")
 #: the env arguments a trained controller brings from its own config: what it observes and
 #: how its actions map to the device (these win over the battery's), and its sensing (the
 #: battery's, where a condition sets one, wins: a condition may test noise); nothing else of
@@ -95,6 +98,10 @@ class Battery:
         the :data:`CONTROLLER_KEYS` and :data:`SENSING_KEYS` of ``controller`` (a trained
         policy's env)."""
         ctl = controller or {}
+        mine, theirs = self.env.get("model"), ctl.get("model")
+        if mine is not None and theirs is not None and mine != theirs:
+            raise ValueError(f"battery {self.name}: its walker is model {mine!r}, and the controller's is {theirs!r}: "
+                             "judge a controller on a battery of its own walker")
         own = {k: v for k, v in ctl.items() if k in CONTROLLER_KEYS}
         senses = {k: v for k, v in ctl.items() if k in SENSING_KEYS}
         kw = {**senses, **self.env, **self.conditions[name], **own, "action_mode": action_mode}
@@ -154,9 +161,12 @@ def load_battery(name: str) -> Battery:
             raise ValueError(f"{where}: condition name {cname!r}: letters, digits, '_' or '-' only")
         if not isinstance(kw, dict):
             raise ValueError(f"{where}: {cname} must be a mapping of env arguments")
-        bad = sorted(set(kw) - set(ENV_KEYS))
+        valid = ENV_KEYS + (BODY_KEYS if cname == "env" else ())
+        bad = sorted(set(kw) - set(valid))
         if bad:
-            raise ValueError(f"{where}: {cname}: arguments {bad} are not for a battery; valid: {list(ENV_KEYS)}")
+            raise ValueError(f"{where}: {cname}: arguments {bad} are not for a battery"
+                             f"{' condition (who walks is the battery env: ' + str(list(BODY_KEYS)) + ')' if set(bad) & set(BODY_KEYS) else ''}; "
+                             f"valid: {list(valid)}")
     if data.get("name", name) != name:
         raise ValueError(f"{where}: name {data.get('name')!r} must be the file's own name, {name!r}")
     battery = Battery(name, str(data.get("about", "")), ep, float(sec), seed, env,

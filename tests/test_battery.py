@@ -313,3 +313,27 @@ def test_a_batterys_bad_condition_is_refused_when_it_is_read(tmp_path, monkeypat
     (tmp_path / "tiny.yaml").write_text(text)
     with pytest.raises(ValueError, match=re.escape(fragment)):
         bat.load_battery("tiny")
+
+
+def test_the_reflex_persons_battery_walks_the_committed_gains():
+    import json
+
+    b = bat.load_battery("reflex_damping")
+    committed = json.loads((Path(__file__).resolve().parents[1] / "configs" / "reflex" / "amputee_1.1.json")
+                           .read_text())["gains"]
+    assert b.env["reflex_gains"] == committed
+    kw = b.condition_kwargs("slopes", "damping")
+    assert (kw["model"], kw["person"], kw["start"]) == ("amputee_walker_muscle", "reflex", "walking")
+    # the walking start leaves the body near x = 4.4 m: every condition's ground is level there
+    for name in b.conditions:
+        terrain = b.condition_kwargs(name, "damping").get("terrain")
+        assert terrain is None or terrain["flat_until_m"] >= 6.0
+
+
+def test_who_walks_is_the_battery_envs_alone_and_a_controller_of_another_walker_is_refused(tmp_path, monkeypatch):
+    b = bat.load_battery("reflex_damping")
+    data = {**TINY, "conditions": {"level": {}, "other": {"model": "amputee_walker_muscle"}}}
+    with pytest.raises(ValueError, match="who walks is the battery env"):
+        bat.load_battery(_battery(tmp_path, monkeypatch, data, name="bodies"))
+    with pytest.raises(ValueError, match="its walker is model 'amputee_walker_muscle'.*'amputee_walker_trunk'"):
+        b.condition_kwargs("level", "damping", controller={"model": "amputee_walker_trunk"})
