@@ -40,6 +40,8 @@ ENV_KEYS = ("target_speed_m_s", "terrain", "push", "randomize", "sensing", "damp
 #: the env arguments of who walks, which a battery may set for all its conditions (the
 #: muscle walker and its reflex person, from their walking start)
 BODY_KEYS = ("model", "person", "start", "reflex_gains")
+#: the walker of a battery, and of a controller, that names none (AmputeeWalkTrunk-v1's default)
+DEFAULT_MODEL = "amputee_walker_trunk"
 #: the env arguments a trained controller brings from its own config: what it observes and
 #: how its actions map to the device (these win over the battery's), and its sensing (the
 #: battery's, where a condition sets one, wins: a condition may test noise); nothing else of
@@ -98,8 +100,8 @@ class Battery:
         the :data:`CONTROLLER_KEYS` and :data:`SENSING_KEYS` of ``controller`` (a trained
         policy's env)."""
         ctl = controller or {}
-        mine, theirs = self.env.get("model"), ctl.get("model")
-        if mine is not None and theirs is not None and mine != theirs:
+        mine, theirs = self.env.get("model", DEFAULT_MODEL), ctl.get("model", DEFAULT_MODEL)
+        if controller is not None and mine != theirs:
             raise ValueError(f"battery {self.name}: its walker is model {mine!r}, and the controller's is {theirs!r}: "
                              "judge a controller on a battery of its own walker")
         own = {k: v for k, v in ctl.items() if k in CONTROLLER_KEYS}

@@ -332,8 +332,13 @@ def test_the_reflex_persons_battery_walks_the_committed_gains():
 
 def test_who_walks_is_the_battery_envs_alone_and_a_controller_of_another_walker_is_refused(tmp_path, monkeypatch):
     b = bat.load_battery("reflex_damping")
+    trunk = bat.load_battery("trunk_damping")
     data = {**TINY, "conditions": {"level": {}, "other": {"model": "amputee_walker_muscle"}}}
     with pytest.raises(ValueError, match="who walks is the battery env"):
         bat.load_battery(_battery(tmp_path, monkeypatch, data, name="bodies"))
-    with pytest.raises(ValueError, match="its walker is model 'amputee_walker_muscle'.*'amputee_walker_trunk'"):
-        b.condition_kwargs("level", "damping", controller={"model": "amputee_walker_trunk"})
+    for ctl in ({"model": "amputee_walker_trunk"}, {"observation": "default"}):  # named, or the default walker
+        with pytest.raises(ValueError, match="its walker is model 'amputee_walker_muscle'.*'amputee_walker_trunk'"):
+            b.condition_kwargs("level", "damping", controller=ctl)
+    with pytest.raises(ValueError, match="its walker is model 'amputee_walker_trunk'"):
+        trunk.condition_kwargs("push", "damping", controller={"model": "amputee_walker_muscle"})
+    assert trunk.condition_kwargs("push", "damping", controller={})["push"] == {"impulse_Ns": 50}

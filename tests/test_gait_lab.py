@@ -189,6 +189,32 @@ def test_a_stance_whose_force_dips_below_20_newtons_for_a_moment_stays_one_stanc
         contact_from_force(T, fn, min_swing_s=float("nan"))
 
 
+def _square(*spans_s, level=500.0):
+    return np.where(np.any([(T >= a) & (T < b) for a, b in spans_s], axis=0), level, 0.0)
+
+
+def test_a_touch_just_before_a_stance_is_its_landing_and_one_just_after_is_a_stumble():
+    # a heel that bounces as it strikes (30 ms on, 20 ms off, then the stance): the stance
+    # begins at the first touch
+    strikes, offs = contact_from_force(T, _square((0.10, 0.13), (0.15, 0.75)))
+    assert strikes == pytest.approx([0.0999], abs=2e-3) and offs == pytest.approx([0.75], abs=2e-3)
+    assert short_touches(T, _square((0.10, 0.13), (0.15, 0.75))) == []
+    # a swing foot that touches 40 ms after its toe-off: a stumble, and the toe-off stays
+    f = _square((0.10, 0.65), (0.69, 0.72))
+    assert contact_from_force(T, f)[1] == pytest.approx([0.65], abs=2e-3)
+    assert short_touches(T, f) == pytest.approx([0.69], abs=2e-3)
+
+
+def test_crossings_at_one_instant_pair_in_their_order():
+    # a sample exactly at 20 N, then below: an upward and a downward crossing at one time,
+    # a touch of no length, which must not take the next span's toe-off for its own
+    t = np.arange(8) * 0.05
+    f = np.array([0.0, 20.0, 0.0, 0.0, 30.0, 30.0, 30.0, 0.0])
+    strikes, offs = contact_from_force(t, f)
+    assert len(strikes) == 1 and len(offs) == 1 and strikes[0] == pytest.approx(0.15 + 0.05 * 20 / 30)
+    assert short_touches(t, f) == [0.05]
+
+
 def test_a_swing_without_two_maxima_has_no_minimum_toe_clearance():
     t = np.linspace(0.0, 0.4, 401)
     arc = 0.05 * np.sin(np.pi * t / 0.4)  # one maximum: no mid-swing minimum

@@ -12,6 +12,7 @@ metabolic energy, a function of them, to 1e-12."""
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -140,3 +141,29 @@ def test_a_substep_of_no_length_leaves_the_muscles_as_they_are(walk):
         s = _State(p.copy())
         assert muscles.advance(s, 0.0, walk.sim.aux()) == 0.0
         assert np.array_equal(s.p, p)
+
+
+def test_the_metabolic_options_are_read_each_step_as_the_python_step_reads_them(walk):
+    from dataclasses import replace
+
+    c, py = _pair(walk)
+    for muscles in (c, py):
+        muscles.metabolics = replace(muscles.metabolics, include_negative_mechanical_work=False, aerobic_factor=1.2)
+    s = walk.sim.state
+    ec = c.advance(_State(np.array(s.p, dtype=float)), 2e-3, walk.sim.aux())
+    ep = py.advance(_State(np.array(s.p, dtype=float)), 2e-3, walk.sim.aux())
+    e0 = _pair(walk)[0].advance(_State(np.array(s.p, dtype=float)), 2e-3, walk.sim.aux())
+    assert ec == pytest.approx(ep, rel=1e-12) and abs(ec - e0) > 1e-6 * abs(e0)
+
+
+def test_the_compiled_step_is_refused_where_it_does_not_take_the_units():
+    from amputee_gym.model import model_from_dict
+    from amputee_gym.solver.simulator import Simulator
+
+    sys.path.insert(0, str(ROOT / "tests"))
+    from test_muscle_element import rig
+
+    sim = Simulator(model_from_dict(rig({"rigid_tendon": 1})))
+    assert not sim.muscles.compilable and not sim.muscles.compiled
+    with pytest.raises(ValueError, match="compiled_form"):
+        sim.muscles.compiled = True

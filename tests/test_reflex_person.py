@@ -461,3 +461,14 @@ def test_a_walking_start_without_the_reflex_person_is_refused(kwargs, fragment):
 
     with pytest.raises(ValueError, match=fragment):
         AmputeeWalkTrunkEnv(gait_samples=False, **kwargs)
+
+
+def test_a_walking_start_onto_ground_that_is_not_level_there_is_refused():
+    from amputee_gym.env.trunk_walk import AmputeeWalkTrunkEnv
+
+    env = AmputeeWalkTrunkEnv(model="amputee_walker_muscle", action_mode="damping", gait_samples=False,
+                              start="walking", terrain={"kind": "slopes", "angle_deg": [2.0, 3.0], "segment_m": [1, 3]})
+    with pytest.raises(ValueError, match="start='walking'.*not level"):
+        env.reset(seed=0)
+    env.close()
+    assert env._lead is None

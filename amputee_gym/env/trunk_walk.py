@@ -174,7 +174,8 @@ class AmputeeWalkTrunkEnv(WalkerEnvCore):
                              "start='standing'")
         #: where an episode starts: ``standing`` or ``walking`` (:meth:`_walking_start`)
         self.start = start
-        self._lead_envs: dict[float, "AmputeeWalkTrunkEnv"] = {}
+        #: the walking start's lead-in env and its speed [m/s], made at the first reset
+        self._lead: tuple[float, "AmputeeWalkTrunkEnv"] | None = None
         self.cs = compile_model(self.model, formulation)
         self.sim = Simulator(self.cs, Settings(dt=sim_dt, alpha=-0.05, **args["solver"]))
         self.sim.set_terrain(terrain if terrain is not None else Terrain.flat())
@@ -353,17 +354,35 @@ class AmputeeWalkTrunkEnv(WalkerEnvCore):
 
         v = self.draws.commanded_speed_m_s
         v = WALKING_START_SPEED_M_S if v is None else float(v)
-        lead = self._lead_envs.get(v)
-        if lead is None:
-            lead = self._lead_envs[v] = AmputeeWalkTrunkEnv(action_mode="damping", target_speed_m_s=v,
-                                                            gait_samples=False)
+        if self._lead is None or self._lead[0] != v:  # one lead-in env, remade when the speed changes
+            self._close_lead()
+            self._lead = (v, AmputeeWalkTrunkEnv(action_mode="damping", target_speed_m_s=v, gait_samples=False))
+        lead = self._lead[1]
         lead.reset(seed=seed if seed is not None else int(self.np_random.integers(2 ** 31 - 1)))
         a = np.zeros(lead.action_space.shape, dtype=np.float32)
         for _ in range(int(round(WALKING_LEAD_IN_S / lead.control_dt))):
             if lead.step(a)[2]:
                 raise RuntimeError(f"start='walking': the scripted person fell in its lead-in at {v:g} m/s (seed "
                                    f"{seed}); give a commanded speed in 0.8-1.2 m/s, where it walks")
-        carry_state(self.sim, lead.sim.get_state(), lead.cs)
+        end = lead.sim.get_state()
+        q = lead.sim.aux(end)["q"]
+        for name in (c for names in self.body.contacts.values() for c in names):  # the lead-in walked level ground
+            x = float(q[self.cs.index(self.model.element(name).nodes[0], "x")])
+            if abs(float(self.sim.terrain.height(x))) > 1e-9:
+                raise ValueError(f"start='walking': the walking start leaves {name} at x = {x:.2f} m, where this "
+                                 f"episode's ground is not level ({float(self.sim.terrain.height(x)):+.3f} m); give a "
+                                 "terrain level there (flat_until_m of 6 m or more)")
+        carry_state(self.sim, end, lead.cs)
+
+    def close(self) -> None:
+        """Close the walking start's lead-in env, if one was made."""
+        self._close_lead()
+        super().close()
+
+    def _close_lead(self) -> None:
+        if getattr(self, "_lead", None) is not None:
+            self._lead[1].close()
+        self._lead = None
 
     def randomized(self) -> dict[str, float]:
         """The episode's ``randomize`` draws (key -> value, :mod:`~.randomization`); empty without it."""

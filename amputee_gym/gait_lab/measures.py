@@ -112,18 +112,23 @@ def contact_from_force(t: np.ndarray, normal_force_N: np.ndarray, threshold_N: f
                        min_swing_s: float = MIN_SWING_S) -> tuple[list[float], list[float]]:
     """(heel strikes, toe-offs) [s] of a foot with contact forces: where its normal force
     rises to ``threshold_N`` and where it falls below it (20 N, :data:`TOE_OFF_FORCE_N`).
-    A span above it shorter than ``min_stance_s`` [s] is left out (a swing foot's touch,
-    :func:`short_touches`); then two spans less than ``min_swing_s`` [s] apart are one stance
-    (the foot bounced). 0 for either keeps every span as it is."""
+    A span above it shorter than ``min_stance_s`` [s] is a swing foot's touch
+    (:func:`short_touches`), and left out, unless a stance follows it within ``min_swing_s``
+    [s]: then it is that stance's landing (the foot bounced as it struck), and the stance
+    begins with it. Two spans less than ``min_swing_s`` apart are one stance (the foot
+    bounced within it). 0 for either keeps every span as it is. A stance that ends in a
+    short span after a short gap reads that span as a touch (a known limit: the touch of a
+    foot dragged after its toe-off and the last unloading of its stance look alike)."""
     strikes, offs, _ = _spans(t, normal_force_N, threshold_N, min_stance_s, min_swing_s)
     return strikes, offs
 
 
 def short_touches(t: np.ndarray, normal_force_N: np.ndarray, threshold_N: float = TOE_OFF_FORCE_N,
-                  min_stance_s: float = MIN_STANCE_S) -> list[float]:
+                  min_stance_s: float = MIN_STANCE_S, min_swing_s: float = MIN_SWING_S) -> list[float]:
     """The start times [s] of the spans above ``threshold_N`` [N] that end within
-    ``min_stance_s`` [s]: the touches :func:`contact_from_force` leaves out."""
-    return _spans(t, normal_force_N, threshold_N, min_stance_s, 0.0)[2]
+    ``min_stance_s`` [s] and are no stance's landing: the touches :func:`contact_from_force`
+    leaves out (``min_swing_s`` as there)."""
+    return _spans(t, normal_force_N, threshold_N, min_stance_s, min_swing_s)[2]
 
 
 def _spans(t, f, threshold_N: float, min_stance_s: float,
@@ -133,22 +138,40 @@ def _spans(t, f, threshold_N: float, min_stance_s: float,
     for name, v in (("min_stance_s", min_stance_s), ("min_swing_s", min_swing_s)):
         if not (math.isfinite(v) and v >= 0):
             raise ValueError(f"{name}={v!r} must be a duration [s] of 0 or more")
-    up, down = crossings(t, f, threshold_N)
-    # the crossings of one level alternate: a span above it runs from an upward crossing (or
-    # the samples' start) to the downward one after it (or the samples' end: None)
-    spans: list[list[float | None]] = []
-    if down and (not up or down[0] < up[0]):
-        spans.append([None, down[0]])
-    for u in up:
-        spans.append([u, next((x for x in down if x > u), None)])
-    short = [u for u, d in spans if u is not None and d is not None and d - u < min_stance_s]
-    kept = [sp for sp in spans if not (sp[0] is not None and sp[1] is not None and sp[1] - sp[0] < min_stance_s)]
+    t = np.asarray(t, dtype=float)
+    g = np.asarray(f, dtype=float) - threshold_N
+    # the spans above the level in sample order (so that crossings at one instant pair
+    # right): from an upward crossing, or the samples' start, to the downward one after it,
+    # or the samples' end (None)
+    spans: list[list[float | None]] = [[None, None]] if len(g) and g[0] >= 0 else []
+    for i in range(1, len(g)):
+        a, b = g[i - 1], g[i]
+        if a < 0 <= b or a >= 0 > b:
+            tc = float(t[i - 1] + (t[i] - t[i - 1]) * (0.0 - a) / (b - a)) if b != a else float(t[i])
+            if b >= 0:
+                spans.append([tc, None])
+            else:
+                spans[-1][1] = tc
+    def is_short(sp):
+        return sp[0] is not None and sp[1] is not None and sp[1] - sp[0] < min_stance_s
+    # a short touch that the next stance follows within min_swing_s is that stance's landing
+    # (the foot bounced as it struck); any other is a swing foot's touch (a stumble)
+    kept: list[list[float | None]] = []
+    short: list[float] = []
+    for sp in reversed(spans):
+        if not is_short(sp):
+            kept.insert(0, list(sp))
+        elif kept and sp[1] is not None and kept[0][0] is not None and kept[0][0] - sp[1] < min_swing_s:
+            kept[0][0] = sp[0]
+        else:
+            short.insert(0, sp[0])
+    # two stances less than min_swing_s apart are one (the foot bounced within its stance)
     merged: list[list[float | None]] = []
     for sp in kept:
-        if merged and merged[-1][1] is not None and sp[0] - merged[-1][1] < min_swing_s:
+        if merged and merged[-1][1] is not None and sp[0] is not None and sp[0] - merged[-1][1] < min_swing_s:
             merged[-1][1] = sp[1]
         else:
-            merged.append(list(sp))
+            merged.append(sp)
     return ([u for u, _ in merged if u is not None], [d for _, d in merged if d is not None], short)
 
 

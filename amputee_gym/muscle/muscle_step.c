@@ -18,7 +18,8 @@
  *
  * The parameters of muscle k are prm[k * MS_NPARAM + MS_*]; the metabolic options are
  * opt[MO_*]. muscle_step returns 0, or k + 1 for the first muscle k whose excitation lies
- * outside [0, 1] or whose fibre finds no balancing length (the caller names it).
+ * outside [0, 1] or whose fibre finds no balancing length, or none within Brent's 100
+ * iterations (the caller then takes the Python step, which names what is wrong).
  */
 #include <math.h>
 
@@ -88,7 +89,7 @@ static double ms_brent(const ms_fibre *f, double a, double b, double fa, double 
         b += fabs(d) > tol ? d : (mid > 0.0 ? tol : -tol);
         fb = ms_residual(f, b);
     }
-    return b;
+    return NAN;  /* no convergence in 100 iterations (SciPy's brentq raises): the caller falls back */
 }
 
 /* the fibre's length after the step, or NAN where no length in range balances it */
@@ -118,7 +119,7 @@ static double ms_fibre_step(const double *m, double a1, double l_m, double l_mtu
     }
     if (r_lo * r_hi > 0.0) return NAN;
     double v = ms_brent(&f, lo, hi, r_lo, r_hi, 1e-14, 1e-14);
-    return l_m + f.v_scale * v;
+    return isnan(v) ? NAN : l_m + f.v_scale * v;
 }
 
 /* Umberger (2003, 2010)'s rate [W] of one muscle, as Umberger2010.rates */

@@ -88,16 +88,12 @@ class Muscles:
                                   L.index(f"{el.name}.length"), L.index(f"{el.name}.lengthening_speed"))
                       for el in elements]
         self._fn = getattr(cs, "muscle_step_fn", None)
-        #: whether the step runs compiled (it can be set False, for the Python reference)
-        self.compiled = bool(compiled and self.items and self._fn is not None
-                             and all(compiled_form(m.unit) for m in self.items))
+        #: whether the compiled step takes every unit
+        self.compilable = bool(self.items and self._fn is not None and all(compiled_form(m.unit) for m in self.items))
+        self._compiled = bool(compiled and self.compilable)
         if self.items:
-            self._prm = np.ascontiguousarray([_compiled_row(m) for m in self.items] if self.compiled else [],
+            self._prm = np.ascontiguousarray([_compiled_row(m) for m in self.items] if self.compilable else [],
                                              dtype=float)
-            mo = self.metabolics
-            self._opt = np.array([mo.aerobic_factor, mo.use_bhargava_recruitment_model,
-                                  mo.include_negative_mechanical_work, mo.forbid_negative_total_power,
-                                  mo.enforce_minimum_heat_rate_per_muscle], dtype=float)
             self._i_u = np.array([m.i_u for m in self.items], dtype=np.intp)
             self._i_a = np.array([m.i_a for m in self.items], dtype=np.intp)
             self._i_l = np.array([m.i_l for m in self.items], dtype=np.intp)
@@ -107,6 +103,20 @@ class Muscles:
 
     def __bool__(self) -> bool:
         return bool(self.items)
+
+    @property
+    def compiled(self) -> bool:
+        """Whether the step runs compiled; set it False for the Python reference (True is
+        refused where :attr:`compilable` is not, naming why)."""
+        return self._compiled
+
+    @compiled.setter
+    def compiled(self, value: bool) -> None:
+        if value and not self.compilable:
+            raise ValueError("Muscles.compiled = True: the compiled step takes units of Geyer & Herr's curves with a "
+                             "first-order activation and a compliant damped tendon only (compiled_form); these "
+                             "muscles step in Python")
+        self._compiled = bool(value)
 
     def equilibrate(self, p: np.ndarray, aux: dict[str, Any]) -> None:
         """Set each fibre length in ``p`` to its balance with the tendon at the state whose
@@ -141,6 +151,10 @@ class Muscles:
             return 0.0
         if self.compiled:
             return self._advance_compiled(s, h, aux)
+        return self._advance_python(s, h, aux)
+
+    def _advance_python(self, s: "State", h: float, aux: dict[str, Any]) -> float:
+        """:meth:`advance` by the Python reference."""
         raw = aux["raw"]
         p = s.p.copy()
         velocities = []
@@ -158,8 +172,8 @@ class Muscles:
         return h * sum(o["metabolic_total"] for o in self.rates(p, aux, velocities).values())
 
     def _advance_compiled(self, s: "State", h: float, aux: dict[str, Any]) -> float:
-        """:meth:`advance` by ``muscle_step.c``; a muscle it cannot step is stepped by the
-        Python reference, which names what is wrong."""
+        """:meth:`advance` by ``muscle_step.c``; where it cannot step a muscle, the Python
+        reference steps them all (and names what is wrong where it cannot either)."""
         if not (h > 0.0 and np.isfinite(h)):
             raise ValueError(f"the muscles' step: h = {h!r} must be a positive number of seconds")
         raw = aux["raw"]
@@ -169,17 +183,13 @@ class Muscles:
         l_m = np.ascontiguousarray(p[self._i_l])
         l_mtu = np.ascontiguousarray(raw[self._a_length], dtype=float)
         v_mtu = np.ascontiguousarray(raw[self._a_speed], dtype=float)
-        rc = self._fn(len(self.items), self._prm.ctypes.data, self._opt.ctypes.data, u.ctypes.data, a.ctypes.data,
+        mo = self.metabolics  # read each step: the Python step reads it so
+        opt = np.array([mo.aerobic_factor, mo.use_bhargava_recruitment_model, mo.include_negative_mechanical_work,
+                        mo.forbid_negative_total_power, mo.enforce_minimum_heat_rate_per_muscle], dtype=float)
+        rc = self._fn(len(self.items), self._prm.ctypes.data, opt.ctypes.data, u.ctypes.data, a.ctypes.data,
                       l_m.ctypes.data, l_mtu.ctypes.data, v_mtu.ctypes.data, float(h), self._energy.ctypes.data)
-        if rc:
-            m = self.items[rc - 1]
-            try:
-                m.unit.step(float(u[rc - 1]), float(p[m.i_a]), float(p[m.i_l]), float(l_mtu[rc - 1]),
-                            float(v_mtu[rc - 1]), h)
-            except ValueError as exc:
-                raise ValueError(f"muscle {m.name!r}: {exc}") from None
-            raise ValueError(f"muscle {m.name!r}: the compiled step found no fibre length that balances the tendon "
-                             f"(l_MTU = {float(l_mtu[rc - 1]):.6g} m)")
+        if rc:  # the Python reference steps them all, or names the muscle it cannot step
+            return self._advance_python(s, h, aux)
         p[self._i_a], p[self._i_l] = a, l_m
         s.p = p
         s.clear_cache()
