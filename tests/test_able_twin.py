@@ -149,11 +149,15 @@ def test_a_step_in_a_left_or_right_muscles_force_reaches_its_reflex_after_the_le
 
 
 @pytest.mark.slow
-def test_the_tuned_twin_walks_from_starts_it_was_not_tuned_on(walk):
-    """The committed gains (configs/reflex/able_1.1.json, experiments/tune_reflex.py --body
-    able) walk 10 s from two seeded starts the search never saw."""
-    entry = json.loads((ROOT / "configs" / "reflex" / "able_1.1.json").read_text())
+@pytest.mark.parametrize("node", ["0.8", "1.1", "1.3"])
+def test_the_tuned_twin_walks_from_starts_it_was_not_tuned_on(walk, node):
+    """The committed gains of each speed node (configs/reflex/able_<node>.json,
+    experiments/tune_reflex.py --body able) walk 10 s from two seeded starts the search never
+    saw, within 0.1 m/s of the node (docs/results.md §19: 20 of 20 held out at each)."""
+    entry = json.loads((ROOT / "configs" / "reflex" / f"able_{node}.json").read_text())
+    v = float(node)
+    assert entry["speed_m_s"] == v
     for seed in (100, 101):
-        r = walk.run(pendulum_start(walk, 1.1, seed=seed), 10.0, entry["gains"])
+        r = walk.run(pendulum_start(walk, v, seed=seed), 10.0, entry["gains"])
         assert not r.fell, (seed, r)
-        assert r.speed_m_s > 0.5, (seed, r)
+        assert abs(r.speed_m_s - v) < 0.1, (seed, r)
