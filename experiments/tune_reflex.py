@@ -124,7 +124,7 @@ def episode(env, start, gains: dict[str, float], seconds: float, seed: int, acti
     (and ``why``: the env's termination), its hip's mean speed [m/s] and its metabolic
     energy [J]."""
     from amputee_gym.control.reflex import ReflexGains
-    from amputee_gym.solver.start import carry_state
+    from amputee_gym.solver.carry import carry_state
 
     env.reset(seed=seed)
     env.sim.neural.gains = ReflexGains.from_mapping(gains)

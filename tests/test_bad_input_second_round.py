@@ -280,7 +280,7 @@ EVALUATE_ROWS = [
     (["/etc"], "/etc: not a run directory (no model.zip)"),
     ([""], "not a run directory (no model.zip)"),
     (["hip_level", "--battery", "../x"], "--battery '../x': a battery name is 1-64 letters, digits, '_' or '-'"),
-    (["hip_level", "--battery", "nope"], "--battery nope: no such battery; committed: ['trunk_damping']"),
+    (["hip_level", "--battery", "nope"], "--battery nope: no such battery; committed: ['reflex_damping', 'trunk_damping']"),
     (["trunk_damping", "--battery", "trunk_damping", "--condition", "nope"],
      "--condition nope: not in battery trunk_damping; conditions:"),
     (["hip_level", "--json", "/dev/full"], "--json /dev/full: not a regular file"),

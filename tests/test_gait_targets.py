@@ -94,7 +94,7 @@ def test_the_targets_of_a_made_up_gait_follow_from_its_event_times():
     assert i["knee_swing_peak_deg"]["value"] == pytest.approx(60.0, abs=1e-3)
     # positive work per stride: ankle 4/pi, hip 1/pi, knee 0: a share of 0.8
     assert i["ankle_work_share"]["value"] == pytest.approx(0.8, rel=1e-6)
-    # the ankle's largest power from mid-stance to 10 % of the stride after toe-off: 4 W/kg at 25 %
+    # the ankle's largest power from mid-stance (31 % of the stride) to 10 % after toe-off: 4 sin(2π 0.31)
     assert i["ankle_peak_power_W_kg"]["value"] == pytest.approx(4.0 * np.sin(2 * np.pi * 0.31), rel=1e-4)
     assert i["force_first_peak_BW"]["value"] == pytest.approx(1.2, abs=1e-6)
     assert i["loading_rate_BW_s"]["value"] == pytest.approx(1.2 / (0.25 * 0.62), rel=1e-3)

@@ -384,7 +384,7 @@ def test_a_walking_start_carries_the_contacts_stick_slip_state():
     env.reset(seed=1001)
     T.episode(env, start, {}, 0.0, 1001)
     trunk = T.trunk_cs()
-    from amputee_gym.solver.start import contact_state_params
+    from amputee_gym.solver.carry import contact_state_params
 
     names = contact_state_params(env.cs)
     assert len(names) == 16 and "ball_prosthetic.anchor_x" in names  # four contacts' mode, direction, anchor

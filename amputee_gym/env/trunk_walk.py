@@ -348,9 +348,9 @@ class AmputeeWalkTrunkEnv(WalkerEnvCore):
         without one), from a reset seeded as this one (drawn from this env's generator
         where the reset has no seed), on level ground; its positions, rates and contacts'
         stick-slip state are carried onto this env's muscle walker
-        (:func:`~amputee_gym.solver.start.carry_state`), whose parameters (the episode's
+        (:func:`~amputee_gym.solver.carry.carry_state`), whose parameters (the episode's
         body and actions) stay its own."""
-        from ..solver.start import carry_state
+        from ..solver.carry import carry_state
 
         v = self.draws.commanded_speed_m_s
         v = WALKING_START_SPEED_M_S if v is None else float(v)
