@@ -166,9 +166,8 @@ def load_battery(name: str) -> Battery:
         valid = ENV_KEYS + (BODY_KEYS if cname == "env" else ())
         bad = sorted(set(kw) - set(valid))
         if bad:
-            raise ValueError(f"{where}: {cname}: arguments {bad} are not for a battery"
-                             f"{' condition (who walks is the battery env: ' + str(list(BODY_KEYS)) + ')' if set(bad) & set(BODY_KEYS) else ''}; "
-                             f"valid: {list(valid)}")
+            why = f" condition (who walks is the battery env's: {list(BODY_KEYS)})" if set(bad) & set(BODY_KEYS) else ""
+            raise ValueError(f"{where}: {cname}: arguments {bad} are not for a battery{why}; valid: {list(valid)}")
     if data.get("name", name) != name:
         raise ValueError(f"{where}: name {data.get('name')!r} must be the file's own name, {name!r}")
     battery = Battery(name, str(data.get("about", "")), ep, float(sec), seed, env,

@@ -54,11 +54,10 @@ import cma
 import numpy as np
 
 from amputee_gym.control.reflex import ReflexGains
+from amputee_gym.env.trunk_walk import WALKING_LEAD_IN_S as LEAD_IN_S  # the scripted lead-in [s] before a reflex episode
 
 #: CMA-ES's first step size, in log-ratio units (a factor of e^0.3 = 1.35 per gain)
 SIGMA0 = 0.3
-#: how long the scripted person walks before its state starts a reflex episode [s]
-LEAD_IN_S = 4.0
 #: the episodes' seeds (the scripted person's lead-in and the env's start noise)
 SEEDS = (0, 1)
 NAMES = ReflexGains.names()
@@ -87,17 +86,11 @@ def trunk_cs():
 
 
 def walking_state(speed: float, seed: int):
-    """The scripted person's simulator state after :data:`LEAD_IN_S` of walking at ``speed``."""
-    from amputee_gym.env.trunk_walk import AmputeeWalkTrunkEnv
+    """The scripted person's simulator state after :data:`LEAD_IN_S` of walking at ``speed``
+    (``env.trunk_walk.scripted_walking_state``, the env's ``start="walking"``)."""
+    from amputee_gym.env.trunk_walk import scripted_walking_state
 
-    env = AmputeeWalkTrunkEnv(action_mode="damping", target_speed_m_s=speed)
-    env.reset(seed=seed)
-    a = np.zeros(env.action_space.shape, dtype=np.float32)
-    for _ in range(int(round(LEAD_IN_S / env.control_dt))):
-        _o, _r, term, _t, _i = env.step(a)
-        if term:
-            raise RuntimeError(f"the scripted person fell in its lead-in at {speed} m/s, seed {seed}")
-    return env.sim.get_state()
+    return scripted_walking_state(speed, seed)
 
 
 def _init(speed: float, seconds: float, body: str = "amputee") -> None:

@@ -134,8 +134,8 @@ def test_an_excitation_outside_0_1_is_refused_by_name(walk):
 
 
 def test_a_substep_of_no_length_leaves_the_muscles_as_they_are(walk):
-    # an event located at a substep's start leaves a substep of 0 s; stepping the fibres over
-    # it refused the step, and the episode ended as a solver failure
+    # an event located at a substep's start leaves a substep of 0 s: the muscles' step must
+    # take it as no step at all (a refusal would end the episode as a solver failure)
     for muscles in _pair(walk):
         p = np.array(walk.sim.state.p, dtype=float)
         s = _State(p.copy())

@@ -472,3 +472,30 @@ def test_a_walking_start_onto_ground_that_is_not_level_there_is_refused():
         env.reset(seed=0)
     env.close()
     assert env._lead is None
+
+
+@pytest.mark.slow
+def test_the_envs_walking_start_replays_the_recorded_tuning_episodes():
+    """The committed amputee gains carry the two 10 s tuning episodes that chose them
+    (configs/reflex/amputee_1.1.json, search.tuning_episodes: recorded by
+    experiments/tune_reflex.py with the Python muscles' step, before the env had a walking
+    start). The env's ``start="walking"`` on the same seeds walks them again: the distance to
+    1e-4 m and the metabolic energy to 1e-6 of it (the compiled step's roundings grow over
+    the 10 s, to 2e-6 m here)."""
+    import json
+    from pathlib import Path
+
+    from amputee_gym.env.trunk_walk import AmputeeWalkTrunkEnv
+
+    entry = json.loads((Path(__file__).resolve().parents[1] / "configs" / "reflex" / "amputee_1.1.json").read_text())
+    act = np.asarray(entry["damping_action"], dtype=np.float32)
+    env = AmputeeWalkTrunkEnv(model="amputee_walker_muscle", action_mode="damping", gait_samples=False,
+                              start="walking", reflex_gains=entry["gains"])
+    for seed, rec in zip((0, 1), entry["search"]["tuning_episodes"]):
+        env.reset(seed=seed)
+        hip = env.body.hip_xy[0]
+        x0, e0 = float(env.sim.aux()["q"][hip]), env.sim.state.energy.metabolic
+        for _ in range(500):
+            assert not env.step(act)[2], seed
+        assert float(env.sim.aux()["q"][hip]) - x0 == pytest.approx(rec["distance_m"], abs=1e-4)
+        assert env.sim.state.energy.metabolic - e0 == pytest.approx(rec["metabolic_J"], rel=1e-6)

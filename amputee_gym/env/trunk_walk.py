@@ -61,6 +61,22 @@ WALKING_LEAD_IN_S = 4.0
 WALKING_START_SPEED_M_S = 1.1
 
 
+def scripted_walking_state(speed_m_s: float, seed: int, env: "AmputeeWalkTrunkEnv | None" = None):
+    """The simulator state of the scripted person after :data:`WALKING_LEAD_IN_S` of walking
+    the torque walker (``AmputeeWalkTrunk-v1``, damping mode, its nominal setting) at
+    ``speed_m_s`` [m/s] from a reset seeded ``seed``: the reflex person's walking start.
+    ``env``: such an env, made with that commanded speed, to walk it in (else one is made)."""
+    if env is None:
+        env = AmputeeWalkTrunkEnv(action_mode="damping", target_speed_m_s=speed_m_s, gait_samples=False)
+    env.reset(seed=seed)
+    a = np.zeros(env.action_space.shape, dtype=np.float32)
+    for _ in range(int(round(WALKING_LEAD_IN_S / env.control_dt))):
+        if env.step(a)[2]:
+            raise RuntimeError(f"the scripted person fell in its walking lead-in at {speed_m_s:g} m/s (seed {seed}); "
+                               "give a speed in 0.8-1.2 m/s, where it walks")
+    return env.sim.get_state()
+
+
 class AmputeeWalkTrunkEnv(WalkerEnvCore):
     r"""The amputee walker with a trunk and feet, driven by its muscles. The reference
     of each part is ``docs/environments.md``.
@@ -358,13 +374,8 @@ class AmputeeWalkTrunkEnv(WalkerEnvCore):
             self._close_lead()
             self._lead = (v, AmputeeWalkTrunkEnv(action_mode="damping", target_speed_m_s=v, gait_samples=False))
         lead = self._lead[1]
-        lead.reset(seed=seed if seed is not None else int(self.np_random.integers(2 ** 31 - 1)))
-        a = np.zeros(lead.action_space.shape, dtype=np.float32)
-        for _ in range(int(round(WALKING_LEAD_IN_S / lead.control_dt))):
-            if lead.step(a)[2]:
-                raise RuntimeError(f"start='walking': the scripted person fell in its lead-in at {v:g} m/s (seed "
-                                   f"{seed}); give a commanded speed in 0.8-1.2 m/s, where it walks")
-        end = lead.sim.get_state()
+        end = scripted_walking_state(v, seed if seed is not None else int(self.np_random.integers(2 ** 31 - 1)),
+                                     lead)
         q = lead.sim.aux(end)["q"]
         for name in (c for names in self.body.contacts.values() for c in names):  # the lead-in walked level ground
             x = float(q[self.cs.index(self.model.element(name).nodes[0], "x")])

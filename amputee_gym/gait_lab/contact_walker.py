@@ -75,6 +75,8 @@ class ContactGaitTracker:
         #: (first sample index, the parameters the samples from there on ran with)
         self._p_marks: list[tuple[int, np.ndarray]] = []
         self._kinetics = None
+        #: the last joint curves, under the record's length and end and their arguments
+        self._curves: tuple | None = None
 
     def reset_streams(self, state: State) -> None:
         """Start a new record at ``state`` (sampled)."""
@@ -83,11 +85,13 @@ class ContactGaitTracker:
         self._work0 = tuple(state.energy.positive_work)
         self._metabolic0 = state.energy.metabolic
         self._p_marks = [(0, np.array(state.p, dtype=float))]
+        self._curves = None
 
     def before_advance(self, p: np.ndarray) -> None:
         """Note the parameters ``p`` (the controls included) that the coming solver
         steps run with."""
         self._p_marks.append((len(self.sim.samples), np.array(p, dtype=float)))
+        self._curves = None
 
     @property
     def kinetics(self):
@@ -104,10 +108,15 @@ class ContactGaitTracker:
         ``mass_kg`` [N·m/kg, W/kg]) at every ``every``-th solver step of the record
         (:mod:`.joint_kinetics`; about 0.2 ms a sample)."""
         t, ch = self.sim.samples.arrays()
-        keep = np.arange(0, len(t), max(int(every), 1))
+        key = (len(t), float(t[-1]) if len(t) else 0.0, float(mass_kg), max(int(every), 1))
+        if self._curves is not None and self._curves[0] == key:  # the report's sheet and targets read them both
+            return self._curves[1]
+        keep = np.arange(0, len(t), key[3])
         z = np.stack([ch[f"z.{n}"][keep] for n in self._z_names], axis=1)
         zd = np.stack([ch[f"zd.{n}"][keep] for n in self._z_names], axis=1)
-        return t[keep], self.kinetics.curves(z, zd, self.sample_params(keep), mass_kg)
+        out = t[keep], self.kinetics.curves(z, zd, self.sample_params(keep), mass_kg)
+        self._curves = (key, out)
+        return out
 
     def sample_params(self, keep: np.ndarray) -> np.ndarray:
         """The runtime parameters at the samples ``keep`` (indices), one row each: a sample

@@ -25,11 +25,11 @@ import numpy as np
 #: the normal force [N] below which a foot with contact forces is off the ground
 TOE_OFF_FORCE_N = 20.0
 #: a foot with contact forces that carries TOE_OFF_FORCE_N for less than this [s] touched
-#: the ground in swing (a stumble), not a stance: a walking stance lasts several times
-#: longer (0.5-0.8 s in the gait lab's references), a swing foot's scuff a few solver steps
+#: the ground in swing (a stumble), not a stance: the reflex gaits' scuffs last 20-80 ms, their
+#: shortest stance 0.57 s (docs/results.md §19)
 MIN_STANCE_S = 0.1
 #: a foot with contact forces off the ground for less than this [s] bounced within its stance,
-#: and did not swing: a walking swing lasts 0.35-0.5 s
+#: and did not swing: the reflex gaits' bounces last about 20 ms, their shortest swing 0.25 s
 MIN_SWING_S = 0.1
 
 

@@ -100,6 +100,8 @@ class Muscles:
             self._a_length = np.array([m.a_length for m in self.items], dtype=np.intp)
             self._a_speed = np.array([m.a_speed for m in self.items], dtype=np.intp)
             self._energy = np.zeros(1)
+        #: (the metabolic model, its options as muscle_step.c reads them)
+        self._opt: tuple | None = None
 
     def __bool__(self) -> bool:
         return bool(self.items)
@@ -183,9 +185,12 @@ class Muscles:
         l_m = np.ascontiguousarray(p[self._i_l])
         l_mtu = np.ascontiguousarray(raw[self._a_length], dtype=float)
         v_mtu = np.ascontiguousarray(raw[self._a_speed], dtype=float)
-        mo = self.metabolics  # read each step: the Python step reads it so
-        opt = np.array([mo.aerobic_factor, mo.use_bhargava_recruitment_model, mo.include_negative_mechanical_work,
-                        mo.forbid_negative_total_power, mo.enforce_minimum_heat_rate_per_muscle], dtype=float)
+        mo = self.metabolics  # the options in force, as the Python step reads them (a frozen record)
+        if self._opt is None or self._opt[0] is not mo:
+            self._opt = (mo, np.array([mo.aerobic_factor, mo.use_bhargava_recruitment_model,
+                                       mo.include_negative_mechanical_work, mo.forbid_negative_total_power,
+                                       mo.enforce_minimum_heat_rate_per_muscle], dtype=float))
+        opt = self._opt[1]
         rc = self._fn(len(self.items), self._prm.ctypes.data, opt.ctypes.data, u.ctypes.data, a.ctypes.data,
                       l_m.ctypes.data, l_mtu.ctypes.data, v_mtu.ctypes.data, float(h), self._energy.ctypes.data)
         if rc:  # the Python reference steps them all, or names the muscle it cannot step
