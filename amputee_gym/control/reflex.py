@@ -75,6 +75,16 @@ MAX_GAIN = 1e4
 #: the force-length curve's width (Geyer & Herr 2010; ``muscle.curves``' w), for TA's offset
 _W = 0.56
 
+#: the order of the gains in ``reflex_step.c``'s RG_* enum (ReflexGains' fields; a test reads
+#: the enum), the kinds of its signals (RK_*) and its residual's roles (RR_*)
+_GAIN_ORDER = ("G_sol", "G_sol_ta", "G_ta", "l_off_ta", "G_gas", "G_vas", "k_knee_overext", "knee_off_rad",
+               "kp_trunk", "kd_trunk", "lean_ref_rad", "K_glu", "K_ham", "K_hfl", "k_bw", "delta_s", "k_lean",
+               "G_hfl", "l_off_hfl", "G_ham_hfl", "l_off_ham", "G_glu_swing", "G_ham_swing", "p_sol", "p_ta",
+               "p_gas", "p_vas", "p_hip_stance", "p_hfl_swing", "p_glu_swing", "p_ham_swing", "knee_lock")
+_RK = {k: i for i, k in enumerate(("neg_q", "neg_qd", "raw_per", "p_per", "q_diff", "qd_diff", "raw_sum_per",
+                                   "q_mean"))}
+_RESIDUAL_ROLES = ("sol", "ta", "gas", "vas", "glu", "ham", "hfl")
+
 #: the roles of a leg's muscles that the laws drive: every leg needs the hip's, a leg
 #: with a knee and an ankle of its own (a "full" leg) all seven (``walker.legs.*.muscles``)
 HIP_ROLES = ("glu", "ham", "hfl")
@@ -243,11 +253,12 @@ class ReflexController:
     hip's and ``knee_lock``. The simulator calls :meth:`advance` after each solver step."""
 
     def __init__(self, model: "Model", cs: "CompiledSystem", gains: ReflexGains | None = None,
-                 body_weight_N: float | None = None):
+                 body_weight_N: float | None = None, compiled: bool | None = None):
         w = model.walker
         if w is None or len(w.legs) != 2:
             raise ValueError(f"the reflex person walks a walker of two legs; model {model.name!r} has "
                              f"{0 if w is None else len(w.legs)}")
+        self._layout: tuple[np.ndarray, np.ndarray] | None = None
         self.gains = gains or ReflexGains()
         elements = {el.name: el for el in model.elements}
         #: the legs' labels, and which of them have a knee and an ankle of their own
@@ -300,6 +311,95 @@ class ReflexController:
         #: an excitation added to each muscle's law (by element name; an env's
         #: ``excitations_residual`` action), before the clip to [U_MIN, U_MAX]
         self.residual: dict[str, float] = {}
+        self._fn = getattr(cs, "reflex_step_fn", None)
+        #: whether the compiled step (``control/reflex_step.c``) takes this walker: two legs of
+        #: at most 8 contacts each (the mean it takes of their positions is numpy's below 9)
+        self.compilable = bool(self._fn is not None and len(self.signals) <= 64
+                               and all(len(v) <= 8 for v in self.contact_x.values()))
+        if compiled and not self.compilable:
+            raise ValueError("ReflexController(compiled=True): the compiled reflex step does not take this walker "
+                             "(it takes two legs of at most 8 contacts each); give compiled=None or False")
+        #: whether :meth:`advance` and :meth:`excite` run compiled (None: where it can)
+        self.compiled = self.compilable if compiled is None else bool(compiled)
+        self._layout = self._compiled_layout() if self.compilable else None
+
+    @property
+    def gains(self) -> ReflexGains:
+        """The laws' gains (:class:`ReflexGains`); setting them sets the compiled step's too."""
+        return self._gains
+
+    @gains.setter
+    def gains(self, g: ReflexGains) -> None:
+        self._gains = g
+        if self._layout is not None:
+            self._layout[1][:len(_GAIN_ORDER)] = [getattr(g, n) for n in _GAIN_ORDER]
+
+    def _compiled_layout(self) -> tuple[np.ndarray, np.ndarray]:
+        """``reflex_step.c``'s ``lay`` (int32) and ``dbl`` (float64) arrays (its header)."""
+        S = self.index
+        sig_rows, lists, scales = [], [], []
+        levels = {"hip": 0, "knee": 1, "ankle": 2}
+        for name, level in self.signals:
+            leg = next((lg for lg in self.legs if name.endswith("_" + lg)), None)
+            role = name[: -len(leg) - 1] if leg else name
+            if name == "lean":
+                row, sc = (_RK["neg_q"], self.trunk_angle, 0), 1.0
+            elif name == "lean_rate":
+                row, sc = (_RK["neg_qd"], self.trunk_angle, 0), 1.0
+            elif role.startswith("F_"):
+                m = (leg, role[2:])
+                row, sc = (_RK["raw_per"], self.a_force[m], 0), self.f_max[m]
+            elif role.startswith("l_"):
+                m = (leg, role[2:])
+                row, sc = (_RK["p_per"], self.i_l[m], 0), self.l_opt[m]
+            elif role == "knee":
+                row, sc = (_RK["q_diff"], *self.knee[leg]), 1.0
+            elif role == "knee_rate":
+                row, sc = (_RK["qd_diff"], *self.knee[leg]), 1.0
+            elif role == "load":
+                row, sc = (_RK["raw_sum_per"], len(lists), len(self.normal_force[leg])), self.body_weight_N
+                lists.extend(self.normal_force[leg])
+            elif role == "x":
+                row, sc = (_RK["q_mean"], len(lists), len(self.contact_x[leg])), 1.0
+                lists.extend(self.contact_x[leg])
+            else:  # pragma: no cover - the signals are leg_signals'
+                raise AssertionError(name)
+            sig_rows.append((row[0], levels[level], row[1], row[2]))
+            scales.append(sc)
+        legs = []
+        for leg in self.legs:
+            full = self.full[leg]
+            sig = [S.get(f"{r}_{leg}", -1) for r in ("F_sol", "F_gas", "l_ta", "F_vas", "knee", "knee_rate", "load",
+                                                      "x", "F_glu", "F_ham", "l_hfl", "l_ham")]
+            u = [self.i_u.get((leg, r), -1) for r in ("sol", "ta", "gas", "vas", "glu", "ham", "hfl")]
+            legs.append([int(full)] + sig + u)
+        lay = np.array([len(self.signals), self.line.capacity, S["lean"], S["lean_rate"]]
+                       + [v for row in legs for v in row] + [v for row in sig_rows for v in row] + lists, dtype=np.int32)
+        consts = [self.body_weight_N, MIN_SAMPLE_SPACING_S, STANCE_LOAD_BW, U_MIN, U_MAX, 0.0]
+        dbl = np.array([getattr(self._gains, n) for n in _GAIN_ORDER]
+                       + [DELAYS_S["hip"], DELAYS_S["knee"], DELAYS_S["ankle"]] + consts + scales
+                       + [0.0] * (2 * len(_RESIDUAL_ROLES)))
+        #: where dbl keeps its constants, the loads' scales and the residual
+        self._at_const = len(_GAIN_ORDER) + 3
+        self._at_load = [self._at_const + 6 + S[f"load_{leg}"] for leg in self.legs]
+        self._at_res = self._at_const + 6 + len(self.signals)
+        return lay, dbl
+
+    def _call(self, advance: int, s: "State", raw: np.ndarray, p_out: np.ndarray, neural_out: np.ndarray | None) -> None:
+        lay, dbl = self._layout
+        dbl[self._at_load] = self.body_weight_N
+        if self.residual:
+            dbl[self._at_const + 5] = 1.0
+            dbl[self._at_res:] = [self.residual.get(self.muscles[(leg, r)], 0.0) if (leg, r) in self.muscles else 0.0
+                                  for leg in self.legs for r in _RESIDUAL_ROLES]
+        else:
+            dbl[self._at_const + 5] = 0.0
+        has = s.neural is not None and len(s.neural) == self.size
+        nq = self.cs.aux_layout.q.stop
+        r = raw.ctypes.data
+        self._fn(advance, float(s.t), r, r, r + 8 * nq, s.p.ctypes.data, p_out.ctypes.data,
+                 s.neural.ctypes.data if has else None, int(has),
+                 neural_out.ctypes.data if neural_out is not None else None, lay.ctypes.data, dbl.ctypes.data)
 
     @classmethod
     def for_env(cls, model: "Model", cs: "CompiledSystem", gains: dict | None) -> "ReflexController":
@@ -414,6 +514,15 @@ class ReflexController:
     def advance(self, s: "State", aux: dict) -> None:
         """Sample ``s`` (its kernel outputs ``aux``), update the state's ``neural`` array and
         write the excitations for the next step into ``s.p``, in place."""
+        if self.compiled:
+            raw = aux["raw"]
+            if not (raw.flags.c_contiguous and raw.dtype == np.float64):
+                raw = np.ascontiguousarray(raw, dtype=np.float64)
+            p, neural = s.p.copy(), np.empty(self.size)
+            self._call(1, s, raw, p, neural)
+            s.p, s.neural = p, neural
+            s.clear_cache()
+            return
         x = self.sense(s, aux)
         n = self.line.size
         if s.neural is None or len(s.neural) != self.size:
@@ -443,6 +552,11 @@ class ReflexController:
         each action, so that a residual acts from the control step's first solver step).
         Nothing is written before the first step (no ``neural`` yet)."""
         if s.neural is None or len(s.neural) != self.size:
+            return
+        if self.compiled:
+            if not (p.flags.c_contiguous and p.dtype == np.float64 and p.flags.writeable):
+                raise ValueError("ReflexController.excite: p must be a writeable C-contiguous float64 array")
+            self._call(0, s, np.zeros(1), p, None)
             return
         n = self.line.size
         self._write(self.delayed(s.neural[:n], s.t), s.neural[n:], p)

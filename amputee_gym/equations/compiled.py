@@ -38,7 +38,8 @@ STEP_SOURCE = Path(__file__).with_name("hht_step.c")
 # read once at import, so that a process keeps building and keying the step its own
 # ctypes signatures were written for, even if the file is edited while it runs
 STEP_TEXT = (STEP_SOURCE.read_text() + "\n" + STEP_SOURCE.with_name("control_step.c").read_text() + "\n"
-             + (Path(__file__).parents[1] / "muscle" / "muscle_step.c").read_text())
+             + (Path(__file__).parents[1] / "muscle" / "muscle_step.c").read_text() + "\n"
+             + (Path(__file__).parents[1] / "control" / "reflex_step.c").read_text())
 TERRAIN_TEXT = STEP_SOURCE.with_name("terrain.c").read_text()
 
 
@@ -347,6 +348,11 @@ class CompiledSystem:
         ms.restype = ctypes.c_int
         #: ``muscle/muscle_step.c::muscle_step``: the muscles' step (solver/muscles.py)
         self.muscle_step_fn = ms
+        rx = fns["_lib"].reflex_step
+        rx.argtypes = [ctypes.c_int, ctypes.c_double] + [ctypes.c_void_p] * 6 + [ctypes.c_int] + [ctypes.c_void_p] * 3
+        rx.restype = ctypes.c_int
+        #: ``control/reflex_step.c::reflex_step``: the reflex person's step (control/reflex.py)
+        self.reflex_step_fn = rx
         bind = fns["_lib"].terrain_bind
         bind.argtypes = [ctypes.c_void_p]
         bind.restype = None
