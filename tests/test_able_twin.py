@@ -20,6 +20,7 @@ import numpy as np
 import pytest
 
 from amputee_gym.control.reflex import DELAYS_S, ReflexController
+from reflex_signals import outputs_sensing
 from amputee_gym.control.reflex_walk import ReflexWalk, pendulum_start
 from amputee_gym.model.loader import load_model
 
@@ -114,11 +115,12 @@ def test_both_legs_get_the_full_laws(walk):
 @pytest.mark.parametrize("signal, muscle, level", [("F_vas_left", ("left", "vas"), "knee"),
                                                    ("F_sol_left", ("left", "sol"), "ankle"),
                                                    ("F_glu_right", ("right", "glu"), "hip")])
+@pytest.mark.parametrize("compiled", [True, False], ids=["compiled", "python"])
 def test_a_step_in_a_left_or_right_muscles_force_reaches_its_reflex_after_the_levels_delay(walk, signal, muscle,
-                                                                                           level):
+                                                                                           level, compiled):
     """As on the amputee (tests/test_reflex_person.py): the left leg in stance, the right in
     swing; the excitation's step follows the force's by the level's delay."""
-    ctrl = ReflexController(walk.model, walk.cs)
+    ctrl = ReflexController(walk.model, walk.cs, compiled=compiled)
     S = ctrl.index
     base = np.zeros(len(S))
     base[S["load_left"]], base[S["x_left"]], base[S["x_right"]] = 1.0, 0.0, 0.3
@@ -131,9 +133,8 @@ def test_a_step_in_a_left_or_right_muscles_force_reaches_its_reflex_after_the_le
     while t < 0.2:
         x = base.copy()
         x[S[signal]] = 0.6 if t >= 0.1003 else 0.2
-        ctrl.sense = lambda s_, aux, x=x: x
         s.t = t
-        ctrl.advance(s, {})
+        ctrl.advance(s, outputs_sensing(ctrl, x, s.p))
         times.append(t)
         sensed.append(x[S[signal]])
         excited.append(s.p[ctrl.i_u[muscle]])

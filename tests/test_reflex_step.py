@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from amputee_gym.control.reflex import ReflexGains
+from amputee_gym.control.reflex import _GAIN_ORDER, ReflexGains
 from amputee_gym.env.trunk_walk import AmputeeWalkTrunkEnv
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -21,7 +21,8 @@ AMPUTEE = json.loads((ROOT / "configs" / "reflex" / "amputee_1.1.json").read_tex
 def test_the_compiled_steps_gain_order_is_the_gains_fields():
     text = (ROOT / "amputee_gym" / "control" / "reflex_step.c").read_text()
     enum = re.search(r"enum \{ (RG_G_SOL.*?), RG_N \};", text, re.S).group(1)
-    assert [e.strip() for e in enum.split(",")] == ["RG_" + n.upper() for n in ReflexGains.names()]
+    assert [e.strip() for e in enum.split(",")] == ["RG_" + n.upper() for n in _GAIN_ORDER]
+    assert _GAIN_ORDER == ReflexGains.names()  # the order the layout fills the gains in
 
 
 def _pair(**kwargs):
@@ -92,3 +93,37 @@ def test_the_twins_walk_is_the_python_controllers_bit_for_bit():
     assert np.array_equal(walks[0].sim.state.z, walks[1].sim.state.z)
     assert np.array_equal(walks[0].sim.state.neural, walks[1].sim.state.neural)
     assert runs[0].distance_m > 1.2
+
+
+def test_a_new_episodes_body_weight_reaches_the_compiled_loads():
+    """Each episode draws the body (``randomize``): the legs' loads are per its weight, in the
+    compiled step as in the Python one, over two episodes of different weights."""
+    a, b = _pair(action_mode="damping", start="walking", target_speed_m_s=1.1,
+                 randomize={"body_mass_kg": [65.0, 90.0]})
+    act = np.asarray(AMPUTEE["damping_action"], dtype=np.float32)
+    weights = []
+    for seed in (11, 12):
+        a.reset(seed=seed), b.reset(seed=seed)
+        weights.append(a.sim.neural.body_weight_N)
+        for k in range(25):
+            a.step(act), b.step(act)
+            assert _same(a, b), (seed, k)
+    assert abs(weights[0] - weights[1]) > 5.0
+
+
+def test_a_restored_state_of_float32_arrays_steps_as_its_float64_copy():
+    """The compiled step reads the state's arrays as doubles: a state whose ``p`` and
+    ``neural`` were cast to float32 (and so rounded) steps as their float64 copies do."""
+    a, b = _pair(action_mode="damping", start="walking", target_speed_m_s=1.1)
+    act = np.asarray(AMPUTEE["damping_action"], dtype=np.float32)
+    a.reset(seed=2)
+    for _ in range(10):
+        a.step(act)
+    s32 = a.sim.state.copy()
+    s32.p, s32.neural = s32.p.astype(np.float32), s32.neural.astype(np.float32)
+    s64 = s32.copy()
+    s64.p, s64.neural = s32.p.astype(np.float64), s32.neural.astype(np.float64)
+    ctl = a.sim.neural
+    aux = a.sim.cs.aux(s32.z, s32.zd, s32.p.astype(np.float64))
+    ctl.advance(s32, aux), ctl.advance(s64, aux)
+    assert s32.p.dtype == np.float64 and np.array_equal(s32.p, s64.p) and np.array_equal(s32.neural, s64.neural)

@@ -75,8 +75,8 @@ MAX_GAIN = 1e4
 #: the force-length curve's width (Geyer & Herr 2010; ``muscle.curves``' w), for TA's offset
 _W = 0.56
 
-#: the order of the gains in ``reflex_step.c``'s RG_* enum (ReflexGains' fields; a test reads
-#: the enum), the kinds of its signals (RK_*) and its residual's roles (RR_*)
+#: the order of the gains in ``reflex_step.c``'s RG_* enum (ReflexGains' fields: a test reads
+#: both), the kinds of its signals (RK_*) and its residual's roles (RR_*)
 _GAIN_ORDER = ("G_sol", "G_sol_ta", "G_ta", "l_off_ta", "G_gas", "G_vas", "k_knee_overext", "knee_off_rad",
                "kp_trunk", "kd_trunk", "lean_ref_rad", "K_glu", "K_ham", "K_hfl", "k_bw", "delta_s", "k_lean",
                "G_hfl", "l_off_hfl", "G_ham_hfl", "l_off_ham", "G_glu_swing", "G_ham_swing", "p_sol", "p_ta",
@@ -312,16 +312,26 @@ class ReflexController:
         #: ``excitations_residual`` action), before the clip to [U_MIN, U_MAX]
         self.residual: dict[str, float] = {}
         self._fn = getattr(cs, "reflex_step_fn", None)
-        #: whether the compiled step (``control/reflex_step.c``) takes this walker: two legs of
-        #: at most 8 contacts each (the mean it takes of their positions is numpy's below 9)
+        #: whether the compiled step (``control/reflex_step.c``) takes this walker: two legs
+        #: of one or more contacts each, at most 64 signals
         self.compilable = bool(self._fn is not None and len(self.signals) <= 64
-                               and all(len(v) <= 8 for v in self.contact_x.values()))
-        if compiled and not self.compilable:
-            raise ValueError("ReflexController(compiled=True): the compiled reflex step does not take this walker "
-                             "(it takes two legs of at most 8 contacts each); give compiled=None or False")
-        #: whether :meth:`advance` and :meth:`excite` run compiled (None: where it can)
-        self.compiled = self.compilable if compiled is None else bool(compiled)
+                               and all(len(v) >= 1 for v in self.contact_x.values()))
         self._layout = self._compiled_layout() if self.compilable else None
+        self._residual_of: dict | None = None  # the residual mapping the layout's residual was written from
+        self.compiled = self.compilable if compiled is None else bool(compiled)
+
+    @property
+    def compiled(self) -> bool:
+        """Whether :meth:`advance` and :meth:`excite` run compiled; set it False for the
+        Python reference (True is refused where :attr:`compilable` is not)."""
+        return self._compiled
+
+    @compiled.setter
+    def compiled(self, value: bool) -> None:
+        if value and not self.compilable:
+            raise ValueError("ReflexController.compiled = True: the compiled reflex step takes two legs of one or "
+                             "more contacts each and at most 64 signals; this walker steps in Python")
+        self._compiled = bool(value)
 
     @property
     def gains(self) -> ReflexGains:
@@ -337,69 +347,70 @@ class ReflexController:
     def _compiled_layout(self) -> tuple[np.ndarray, np.ndarray]:
         """``reflex_step.c``'s ``lay`` (int32) and ``dbl`` (float64) arrays (its header)."""
         S = self.index
-        sig_rows, lists, scales = [], [], []
         levels = {"hip": 0, "knee": 1, "ankle": 2}
-        for name, level in self.signals:
-            leg = next((lg for lg in self.legs if name.endswith("_" + lg)), None)
-            role = name[: -len(leg) - 1] if leg else name
-            if name == "lean":
-                row, sc = (_RK["neg_q"], self.trunk_angle, 0), 1.0
-            elif name == "lean_rate":
-                row, sc = (_RK["neg_qd"], self.trunk_angle, 0), 1.0
-            elif role.startswith("F_"):
-                m = (leg, role[2:])
-                row, sc = (_RK["raw_per"], self.a_force[m], 0), self.f_max[m]
-            elif role.startswith("l_"):
-                m = (leg, role[2:])
-                row, sc = (_RK["p_per"], self.i_l[m], 0), self.l_opt[m]
-            elif role == "knee":
-                row, sc = (_RK["q_diff"], *self.knee[leg]), 1.0
-            elif role == "knee_rate":
-                row, sc = (_RK["qd_diff"], *self.knee[leg]), 1.0
-            elif role == "load":
-                row, sc = (_RK["raw_sum_per"], len(lists), len(self.normal_force[leg])), self.body_weight_N
-                lists.extend(self.normal_force[leg])
-            elif role == "x":
-                row, sc = (_RK["q_mean"], len(lists), len(self.contact_x[leg])), 1.0
-                lists.extend(self.contact_x[leg])
-            else:  # pragma: no cover - the signals are leg_signals'
-                raise AssertionError(name)
-            sig_rows.append((row[0], levels[level], row[1], row[2]))
-            scales.append(sc)
+        rows: dict[str, tuple[int, int, int]] = {"lean": (_RK["neg_q"], self.trunk_angle, 0),
+                                                 "lean_rate": (_RK["neg_qd"], self.trunk_angle, 0)}
+        scale = {"lean": 1.0, "lean_rate": 1.0}
+        lists: list[int] = []
+        for leg in self.legs:  # each signal of leg_signals, by its role
+            for name, _level in leg_signals(leg, self.full[leg]):
+                role = name[: -len(leg) - 1]
+                if role in ("F_sol", "F_gas", "F_vas", "F_glu", "F_ham"):
+                    m = (leg, role[2:])
+                    rows[name], scale[name] = (_RK["raw_per"], self.a_force[m], 0), self.f_max[m]
+                elif role in ("l_ta", "l_hfl", "l_ham"):
+                    m = (leg, role[2:])
+                    rows[name], scale[name] = (_RK["p_per"], self.i_l[m], 0), self.l_opt[m]
+                elif role in ("knee", "knee_rate"):
+                    rows[name], scale[name] = (_RK["q_diff" if role == "knee" else "qd_diff"], *self.knee[leg]), 1.0
+                elif role == "load":  # the body weight is set at each call: it changes per episode
+                    rows[name], scale[name] = (_RK["raw_sum_per"], len(lists), len(self.normal_force[leg])), 1.0
+                    lists.extend(self.normal_force[leg])
+                else:
+                    assert role == "x", name
+                    rows[name], scale[name] = (_RK["q_mean"], len(lists), len(self.contact_x[leg])), 1.0
+                    lists.extend(self.contact_x[leg])
+        sig_rows = [(rows[name][0], levels[level], rows[name][1], rows[name][2]) for name, level in self.signals]
         legs = []
         for leg in self.legs:
-            full = self.full[leg]
             sig = [S.get(f"{r}_{leg}", -1) for r in ("F_sol", "F_gas", "l_ta", "F_vas", "knee", "knee_rate", "load",
                                                       "x", "F_glu", "F_ham", "l_hfl", "l_ham")]
-            u = [self.i_u.get((leg, r), -1) for r in ("sol", "ta", "gas", "vas", "glu", "ham", "hfl")]
-            legs.append([int(full)] + sig + u)
+            u = [self.i_u.get((leg, r), -1) for r in _RESIDUAL_ROLES]
+            legs.append([int(self.full[leg])] + sig + u)
         lay = np.array([len(self.signals), self.line.capacity, S["lean"], S["lean_rate"]]
                        + [v for row in legs for v in row] + [v for row in sig_rows for v in row] + lists, dtype=np.int32)
-        consts = [self.body_weight_N, MIN_SAMPLE_SPACING_S, STANCE_LOAD_BW, U_MIN, U_MAX, 0.0]
+        consts = [MIN_SAMPLE_SPACING_S, STANCE_LOAD_BW, U_MIN, U_MAX, 0.0]
         dbl = np.array([getattr(self._gains, n) for n in _GAIN_ORDER]
-                       + [DELAYS_S["hip"], DELAYS_S["knee"], DELAYS_S["ankle"]] + consts + scales
-                       + [0.0] * (2 * len(_RESIDUAL_ROLES)))
-        #: where dbl keeps its constants, the loads' scales and the residual
-        self._at_const = len(_GAIN_ORDER) + 3
-        self._at_load = [self._at_const + 6 + S[f"load_{leg}"] for leg in self.legs]
-        self._at_res = self._at_const + 6 + len(self.signals)
+                       + [DELAYS_S["hip"], DELAYS_S["knee"], DELAYS_S["ankle"]] + consts
+                       + [scale[name] for name, _ in self.signals] + [0.0] * (2 * len(_RESIDUAL_ROLES)))
+        #: where dbl keeps the residual's flag, the loads' scales and the residual
+        at_scale = len(_GAIN_ORDER) + 3 + len(consts)
+        self._at_has_residual = at_scale - 1
+        self._at_load = [at_scale + S[f"load_{leg}"] for leg in self.legs]
+        self._at_res = at_scale + len(self.signals)
         return lay, dbl
 
     def _call(self, advance: int, s: "State", raw: np.ndarray, p_out: np.ndarray, neural_out: np.ndarray | None) -> None:
+        """One ``reflex_step`` call: ``p_out`` (a float64 copy of ``s.p``, or ``s.p``'s
+        target) gets the excitations; with ``advance``, ``neural_out`` the new state."""
         lay, dbl = self._layout
         dbl[self._at_load] = self.body_weight_N
-        if self.residual:
-            dbl[self._at_const + 5] = 1.0
+        if self.residual is not self._residual_of:  # the env sets a new mapping per action
+            self._residual_of = self.residual
+            dbl[self._at_has_residual] = 1.0 if self.residual else 0.0
             dbl[self._at_res:] = [self.residual.get(self.muscles[(leg, r)], 0.0) if (leg, r) in self.muscles else 0.0
                                   for leg in self.legs for r in _RESIDUAL_ROLES]
-        else:
-            dbl[self._at_const + 5] = 0.0
-        has = s.neural is not None and len(s.neural) == self.size
+        neural = s.neural if s.neural is not None and len(s.neural) == self.size else None
+        if neural is not None and not (neural.dtype == np.float64 and neural.flags.c_contiguous):
+            neural = np.ascontiguousarray(neural, dtype=np.float64)
+        p_in = s.p if (s.p.dtype == np.float64 and s.p.flags.c_contiguous) else np.ascontiguousarray(s.p, np.float64)
         nq = self.cs.aux_layout.q.stop
         r = raw.ctypes.data
-        self._fn(advance, float(s.t), r, r, r + 8 * nq, s.p.ctypes.data, p_out.ctypes.data,
-                 s.neural.ctypes.data if has else None, int(has),
-                 neural_out.ctypes.data if neural_out is not None else None, lay.ctypes.data, dbl.ctypes.data)
+        rc = self._fn(advance, float(s.t), r, r, r + 8 * nq, p_in.ctypes.data, p_out.ctypes.data,
+                      neural.ctypes.data if neural is not None else None, int(neural is not None),
+                      neural_out.ctypes.data if neural_out is not None else None, lay.ctypes.data, dbl.ctypes.data)
+        if rc:  # pragma: no cover - the layout is this controller's own
+            raise RuntimeError(f"reflex_step refused this controller's layout (code {rc})")
 
     @classmethod
     def for_env(cls, model: "Model", cs: "CompiledSystem", gains: dict | None) -> "ReflexController":
@@ -449,7 +460,7 @@ class ReflexController:
                 x[S[f"knee_{leg}"]] = float(q[i] - q[j])
                 x[S[f"knee_rate_{leg}"]] = float(qd[i] - qd[j])
             x[S[f"load_{leg}"]] = sum(float(raw[k]) for k in self.normal_force[leg]) / self.body_weight_N
-            x[S[f"x_{leg}"]] = float(np.mean([q[k] for k in self.contact_x[leg]]))
+            x[S[f"x_{leg}"]] = sum(float(q[k]) for k in self.contact_x[leg]) / len(self.contact_x[leg])
             x[S[f"F_glu_{leg}"]], x[S[f"F_ham_{leg}"]] = F(leg, "glu"), F(leg, "ham")
             x[S[f"l_hfl_{leg}"]], x[S[f"l_ham_{leg}"]] = lce(leg, "hfl"), lce(leg, "ham")
         return x
@@ -518,7 +529,7 @@ class ReflexController:
             raw = aux["raw"]
             if not (raw.flags.c_contiguous and raw.dtype == np.float64):
                 raw = np.ascontiguousarray(raw, dtype=np.float64)
-            p, neural = s.p.copy(), np.empty(self.size)
+            p, neural = np.array(s.p, dtype=np.float64), np.empty(self.size)
             self._call(1, s, raw, p, neural)
             s.p, s.neural = p, neural
             s.clear_cache()

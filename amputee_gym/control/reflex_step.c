@@ -12,7 +12,8 @@
  *   lay: [nsig, K, lean, lean_rate, leg 0's RL_N words, leg 1's, then per signal RSIG_N
  *         words, then the contact index lists]
  *   dbl: [RG_N gains, the three delays (hip, knee, ankle) [s], RD_N constants, per signal
- *         its scale, then 14 residual excitations (leg-major, RR_* roles)]
+ *         its scale (a load's: the body weight [N]), then 14 residual excitations
+ *         (leg-major, RR_* roles)]
  *   the line: [count, head, t_0 .. t_{K-1}, x_0 .. x_{K-1}] (a ring; head the newest), then
  *   per leg its stance flag and its lean at take-off.
  * reflex_step(advance = 1) writes neural_out and p_out (p_in with the excitations set);
@@ -25,7 +26,7 @@ enum { RG_G_SOL, RG_G_SOL_TA, RG_G_TA, RG_L_OFF_TA, RG_G_GAS, RG_G_VAS, RG_K_KNE
        RG_G_HFL, RG_L_OFF_HFL, RG_G_HAM_HFL, RG_L_OFF_HAM, RG_G_GLU_SWING, RG_G_HAM_SWING, RG_P_SOL, RG_P_TA,
        RG_P_GAS, RG_P_VAS, RG_P_HIP_STANCE, RG_P_HFL_SWING, RG_P_GLU_SWING, RG_P_HAM_SWING, RG_KNEE_LOCK, RG_N };
 /* constants after the gains and the delays */
-enum { RD_BODY_WEIGHT, RD_MIN_SPACING, RD_STANCE_LOAD, RD_U_MIN, RD_U_MAX, RD_HAS_RESIDUAL, RD_N };
+enum { RD_MIN_SPACING, RD_STANCE_LOAD, RD_U_MIN, RD_U_MAX, RD_HAS_RESIDUAL, RD_N };
 /* a leg's words: whether it is full (knee and ankle of its own), its signals, its muscles'
  * excitation indices in p (-1 where it has none) */
 enum { RL_FULL, RL_F_SOL, RL_F_GAS, RL_L_TA, RL_F_VAS, RL_KNEE, RL_KNEE_RATE, RL_LOAD, RL_X, RL_F_GLU, RL_F_HAM,
@@ -57,10 +58,10 @@ static double rx_sense(const int *sig, const int *lists, double scale, const dou
         s = 0.0;
         for (k = 0; k < j; k++) s += raw[lists[i + k]];
         return s / scale;
-    case RK_Q_MEAN:  /* np.mean of at most 8: the first plus the rest's sum from 0, over their count */
+    case RK_Q_MEAN:  /* their sum from 0, over their count */
         s = 0.0;
-        for (k = 1; k < j; k++) s += q[lists[i + k]];
-        return (j > 1 ? q[lists[i]] + s : q[lists[i]]) / (double)j;
+        for (k = 0; k < j; k++) s += q[lists[i + k]];
+        return s / (double)j;
     }
     return 0.0;
 }
