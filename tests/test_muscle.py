@@ -285,3 +285,23 @@ def test_bad_parameters_are_named(bad, match):
     kw = dict(max_isometric_force=1000.0, optimal_fiber_length=0.1, tendon_slack_length=0.2) | bad
     with pytest.raises(ValueError, match=match):
         MuscleTendonUnit(**kw)
+
+
+def test_a_unit_too_short_for_a_taut_tendon_balances_with_the_tendon_slack():
+    """At l_MTU = l_slack + 0.3 l_opt the fibre, with the tendon just taut, sits deep in its
+    buffer (0.3 < 1 − w) and pushes: no tendon force balances it. The fibre then lengthens
+    and the tendon goes slack, and the balance is the fibre's own zero force, where a f_L
+    equals the buffer's push (Geyer & Herr's curves, f_PE = 0 below l_opt): an independent
+    root of the model's formulas."""
+    from scipy.optimize import brentq
+
+    l_opt, l_slack, a = 0.1, 0.2, 0.01
+    mtu = MuscleTendonUnit(3000.0, l_opt, l_slack, curves=GH)
+    l_mtu = l_slack + 0.3 * l_opt
+    l_m = mtu.equilibrium_fiber_length(a, l_mtu)
+    root = brentq(lambda x: a * model_f_l(x * l_opt, l_opt) - ((0.44 - x) / 0.28) ** 2, 0.3, 0.44, xtol=1e-14)
+    assert l_m / l_opt == pytest.approx(root, abs=1e-9) and l_m > l_mtu - l_slack
+    out = mtu.outputs(a, l_mtu, 0.0, l_m)
+    assert out["tendon_force"] == 0.0 and out["tendon_length"] < l_slack
+    a1, l1 = mtu.step(a, a, l_m, l_mtu, 0.0, 0.002)  # a balance: the fibre stays
+    assert l1 == pytest.approx(l_m, abs=1e-9)

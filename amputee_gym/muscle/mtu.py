@@ -177,7 +177,9 @@ class MuscleTendonUnit:
     def equilibrium_fiber_length(self, a: float, l_mtu: float, v_mtu: float = 0.0) -> float:
         """The fibre length [m] at which fibre and tendon balance with the tendon's velocity
         zero, so that the fibre takes the whole v_MTU (OpenSim's initial equilibrium of
-        ``DeGrooteFregly2016Muscle``): a bisection on the tendon force in [0, 5] F_max."""
+        ``DeGrooteFregly2016Muscle``): a bisection on the tendon force in [0, 5] F_max; where
+        the MTU is so short that the fibre pushes even with the tendon just taut, the
+        tendon is slack and the fibre balances itself (:meth:`_slack_fiber_length`)."""
         if self.rigid_tendon:
             return self.rigid_fiber_length(l_mtu)
         h2 = self.fiber_width ** 2
@@ -196,8 +198,13 @@ class MuscleTendonUnit:
             return self.fiber_forces(a, l_m, v_m)["along_tendon"] / self.max_isometric_force - f
 
         lo, hi = 0.0, MAX_NORM_TENDON_FORCE
-        r_lo = residual(lo)
-        if (r_lo > 0.0) == (residual(hi) > 0.0):
+        r_lo, r_hi = residual(lo), residual(hi)
+        if not (math.isfinite(r_lo) and math.isfinite(r_hi)):
+            raise ValueError(f"MuscleTendonUnit.equilibrium_fiber_length: a = {a!r}, l_MTU = {l_mtu!r} m, v_MTU = "
+                             f"{v_mtu!r} m/s give no finite fibre force; give finite values")
+        if r_lo < 0.0 and r_hi < 0.0:
+            return self._slack_fiber_length(a, l_mtu, v_mtu, fiber_length(0.0))
+        if (r_lo > 0.0) == (r_hi > 0.0):
             raise ValueError(f"MuscleTendonUnit.equilibrium_fiber_length: no tendon force in [0, "
                              f"{MAX_NORM_TENDON_FORCE:g}] F_max balances the fibre at l_MTU = {l_mtu:.6g} m, "
                              f"a = {a:.4g}")
@@ -211,6 +218,31 @@ class MuscleTendonUnit:
             if hi - lo < 1e-14:
                 break
         return fiber_length(0.5 * (lo + hi))
+
+    def _slack_fiber_length(self, a: float, l_mtu: float, v_mtu: float, taut: float) -> float:
+        """The balance with a slack tendon: where even the tendon just taut (the fibre at
+        ``taut`` [m]) leaves the fibre pushing (its buffer, at a short l_MTU), the fibre
+        lengthens and the tendon goes slack, so the balance is the fibre's own zero force, at
+        a length in [``taut``, l_MTU − l_slack/2] (the step's ceiling, :meth:`step`); where it
+        pushes even at the ceiling (no balance) the ceiling, the longest length a step takes.
+        A bisection on the length."""
+        ceiling = l_mtu - 0.5 * self.tendon_slack_length
+
+        def force(l_m: float) -> float:
+            return self.fiber_forces(a, l_m, v_mtu * self.cos_pennation(l_m))["along_tendon"]
+
+        lo, hi = taut, ceiling
+        if not hi > lo or not force(hi) > 0.0:  # no room, or it pushes even there: the ceiling
+            return ceiling
+        for _ in range(200):
+            mid = 0.5 * (lo + hi)
+            if force(mid) > 0.0:
+                hi = mid
+            else:
+                lo = mid
+            if hi - lo < 1e-15:
+                break
+        return 0.5 * (lo + hi)
 
     def derivatives(self, u: float, a: float, l_mtu: float, v_mtu: float, l_m: float) -> tuple[float, float]:
         """(ȧ [1/s], l̇_M [m/s]) at excitation ``u`` (l̇_M = v_M; for a rigid tendon too)."""
