@@ -116,6 +116,11 @@ for _name, _env, _mode in (("AmputeeWalk-v1 hip", "AmputeeWalk-v1", "hip"),
                                        "n_envs": 8, "threads": _threads},
                       description=f"{_name}: 8 envs in one BatchedVecEnv, their compiled steps on {_threads} "
                                   "C thread(s)")
+    register_case(f"{_name}, BatchedVecEnv 8 envs, 1 thread, training info", "batched_case",
+                  {"env_id": _env, "env_kwargs": dict(_OUR_KWARGS, action_mode=_mode, info_keys=["distance_m"]),
+                   "n_envs": 8, "threads": 1},
+                  description=f"{_name}: 8 envs in one BatchedVecEnv on 1 C thread, each step's info only the "
+                              "training envs' (info_keys=['distance_m'])")
 
 #: the cases run when none are named (the baseline's where a baseline tree is given)
 DEFAULT_CASES = (WALKER2D, HIP, TRUNK)

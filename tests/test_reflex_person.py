@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from amputee_gym.control.reflex import DELAYS_S, DelayLine, ReflexController, ReflexGains, gains_between
+from reflex_signals import outputs_sensing
 
 
 @pytest.fixture(scope="module")
@@ -30,21 +31,21 @@ def _crossing(t: np.ndarray, y: np.ndarray) -> float:
 
 
 def _measured_delay(env, base: np.ndarray, signal: str, muscle: tuple[str, str], dt: float, t0: float,
-                    t_end: float, t_from: float = 0.0) -> tuple[float, bool]:
+                    t_end: float, t_from: float = 0.0, compiled: bool = True) -> tuple[float, bool]:
     """Drive a fresh controller's sensing with ``base`` and ``signal`` stepping from 0.2 to
     0.6 at ``t0`` [s], at solver steps of ``dt`` [s] summed as the simulator sums them; the
     delay [s] from the sensed step's halfway time to ``muscle``'s excitation's (both
-    linear between the samples from ``t_from``), and whether the excitation rose."""
-    ctrl = ReflexController(env.model, env.cs)
+    linear between the samples from ``t_from``), and whether the excitation rose; by the
+    compiled step or the Python one."""
+    ctrl = ReflexController(env.model, env.cs, compiled=compiled)
     S = ctrl.index
     s = types.SimpleNamespace(t=0.0, p=env.sim.state.p.copy(), neural=None, clear_cache=lambda: None)
     t, times, sensed, excited = 0.0, [], [], []
     while t < t_end:
         x = base.copy()
         x[S[signal]] = 0.6 if t >= t0 else 0.2
-        ctrl.sense = lambda s_, aux, x=x: x
         s.t = t
-        ctrl.advance(s, {})
+        ctrl.advance(s, outputs_sensing(ctrl, x, s.p))
         if t >= t_from:
             times.append(t)
             sensed.append(x[S[signal]])
@@ -58,8 +59,9 @@ def _measured_delay(env, base: np.ndarray, signal: str, muscle: tuple[str, str],
 @pytest.mark.parametrize("signal, muscle, level", [("F_glu_prosthetic", ("prosthetic", "glu"), "hip"),
                                                    ("F_vas_sound", ("sound", "vas"), "knee"),
                                                    ("F_sol_sound", ("sound", "sol"), "ankle")])
+@pytest.mark.parametrize("compiled", [True, False], ids=["compiled", "python"])
 def test_a_step_in_a_muscles_force_reaches_its_reflex_after_the_levels_delay(env, dt, tolerance, signal, muscle,
-                                                                             level):
+                                                                             level, compiled):
     """The force of GLU (in swing: its force feedback), VAS and SOL (in stance) steps up
     between two solver steps; the excitation's step follows 5, 10 and 20 ms later (both
     steps' halfway times, linear between samples): to 0.1 ms at steps of 0.5, 1 and 2 ms
@@ -71,7 +73,7 @@ def test_a_step_in_a_muscles_force_reaches_its_reflex_after_the_levels_delay(env
     base[S["x_sound"]], base[S["x_prosthetic"]] = 0.0, 0.3
     for name in ("l_ta_sound", "l_hfl_sound", "l_ham_sound", "l_hfl_prosthetic", "l_ham_prosthetic"):
         base[S[name]] = 0.5  # below every length offset
-    delay, rises = _measured_delay(env, base, signal, muscle, dt, t0=0.1003, t_end=0.2)
+    delay, rises = _measured_delay(env, base, signal, muscle, dt, t0=0.1003, t_end=0.2, compiled=compiled)
     assert rises
     assert delay == pytest.approx(DELAYS_S[level], abs=tolerance)
 
@@ -499,3 +501,98 @@ def test_the_envs_walking_start_replays_the_recorded_tuning_episodes():
             assert not env.step(act)[2], seed
         assert float(env.sim.aux()["q"][hip]) - x0 == pytest.approx(rec["distance_m"], abs=1e-4)
         assert env.sim.state.energy.metabolic - e0 == pytest.approx(rec["metabolic_J"], rel=1e-6)
+
+
+def test_the_walking_start_hands_over_at_the_sound_legs_heel_strike():
+    """The walking start is the scripted person's state at a heel strike of its sound leg:
+    that foot has just landed ahead of the prosthetic one, which still carries load (double
+    support's start), and the lead-in had it in the air for the gait lab's least swing before."""
+    from amputee_gym.env.trunk_walk import WALKING_LEAD_IN_S, AmputeeWalkTrunkEnv, scripted_walking_state
+    from amputee_gym.gait_lab.measures import MIN_SWING_S, TOE_OFF_FORCE_N
+
+    lead = AmputeeWalkTrunkEnv(action_mode="damping", target_speed_m_s=1.1, gait_samples=False)
+    for seed in (2, 16):
+        s = scripted_walking_state(1.1, seed, lead)
+        aux = lead.sim.aux(s)
+        L, q = lead.cs.aux_layout, aux["q"]
+        load = {leg: sum(float(aux["raw"][L.index(f"{c}.normal_force")]) for c in names)
+                for leg, names in lead.body.contacts.items()}
+        x = {leg: np.mean([q[lead.cs.index(lead.model.element(c).nodes[0], "x")] for c in names])
+             for leg, names in lead.body.contacts.items()}
+        assert load["sound"] > TOE_OFF_FORCE_N and load["prosthetic"] > TOE_OFF_FORCE_N, (seed, load)
+        assert x["sound"] > x["prosthetic"] + 0.3, (seed, x)
+        assert WALKING_LEAD_IN_S <= s.t < WALKING_LEAD_IN_S + 1.5, s.t
+        # one control step earlier the foot was in the air, and had been for MIN_SWING_S
+        lead.reset(seed=seed)
+        a = np.asarray(lead.actions.nominal(), dtype=np.float32)
+        loads = []
+        while lead.sim.state.t < s.t - 1e-9:
+            lead.step(a)
+            loads.append(sum(float(lead.sim.aux()["raw"][L.index(f"{c}.normal_force")])
+                             for c in lead.body.contacts["sound"]))
+        k = int(round(MIN_SWING_S / lead.control_dt))
+        assert max(loads[-1 - k:-1]) <= TOE_OFF_FORCE_N < loads[-1], (seed, loads[-1 - k:])
+    lead.close()
+
+
+@pytest.mark.slow
+def test_the_walking_start_is_reached_at_every_speed_node():
+    """The lead-in walks the hydraulic at its nominal setting, where the scripted person
+    walks on past its hand-over at 0.8, 1.1 and 1.3 m/s (at the damping action's middle it
+    fell in the lead-in at 0.8 m/s on seeds 0 and 1)."""
+    from amputee_gym.env.trunk_walk import WALKING_LEAD_IN_S, AmputeeWalkTrunkEnv, scripted_walking_state
+
+    for v in (0.8, 1.1, 1.3):
+        lead = AmputeeWalkTrunkEnv(action_mode="damping", target_speed_m_s=v, gait_samples=False)
+        for seed in (0, 1):
+            assert scripted_walking_state(v, seed, lead).t >= WALKING_LEAD_IN_S
+            a = np.asarray(lead.actions.nominal(), dtype=np.float32)
+            for _ in range(50):  # and walks on for 1 s from it
+                assert not lead.step(a)[2], (v, seed)
+        lead.close()
+
+
+def test_the_reflex_baseline_walks_the_tunings_episode(tmp_path):
+    """``amputee-gym evaluate reflex`` walks the committed amputee gains with their hydraulic
+    setting from the walking start: its episode is experiments/tune_reflex.py's own on the
+    same seed (that harness carries the start onto the muscle walker itself)."""
+    import json
+    import sys
+    from pathlib import Path
+
+    from amputee_gym.training.evaluate import main
+
+    root = Path(__file__).resolve().parents[1]
+    sys.path.insert(0, str(root / "experiments"))
+    import tune_reflex as T
+
+    from amputee_gym.env.trunk_walk import AmputeeWalkTrunkEnv
+
+    out = tmp_path / "r.json"
+    assert main(["reflex", "--episodes", "1", "--seconds", "2", "--json", str(out)]) == 0
+    res = json.loads(out.read_text())["summary"]
+    entry = json.loads((root / "configs" / "reflex" / "amputee_1.1.json").read_text())
+    env = AmputeeWalkTrunkEnv(model="amputee_walker_muscle", action_mode="damping", gait_samples=False)
+    r = T.episode(env, T.walking_state(1.1, 1000), entry["gains"], 2.0, 1000,
+                  np.asarray(entry["damping_action"], dtype=np.float32))
+    assert res["fall_rate"] == 0.0 and not r["fell"]
+    assert res["distance_m_mean"] == pytest.approx(r["distance_m"], abs=1e-9) and r["distance_m"] > 1.8
+
+
+@pytest.mark.parametrize("argv, fragment", [
+    (["reflex", "--gains", "configs/reflex/able_1.1.json"], "not an amputee's gains file"),
+    (["reflex", "--gains", "no/such.json"], "--gains no/such.json: not an amputee's gains file"),
+    (["reflex", "--speed", "1.5"], "--speed 1.5: the reflex baseline starts"),
+    (["reflex", "--config", "configs/train/trunk_damping.yaml"], "--config: the reflex baseline walks"),
+    (["reflex", "--start-noise", "0.01"], "--start-noise: the reflex baseline starts"),
+    (["scripted", "--gains", "configs/reflex/amputee_1.1.json"], "--gains: the reflex baseline's gains file"),
+])
+def test_a_reflex_baseline_that_cannot_run_is_refused_naming_why(argv, fragment):
+    from pathlib import Path
+
+    from amputee_gym.training.evaluate import main
+
+    root = Path(__file__).resolve().parents[1]
+    argv = [str(root / a) if a.startswith("configs/") else a for a in argv]
+    with pytest.raises(SystemExit, match=fragment.replace("(", r"\(")):
+        main(argv + ["--episodes", "1", "--seconds", "0.1"])

@@ -146,6 +146,7 @@ class AmputeeWalkEnv(WalkerEnvCore):
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
     ENV_ID = "AmputeeWalk-v1"
+    INFO_EXTRAS = ("knee_stop_events",)
     EPISODE = Episode
     CONFIG = AmputeeWalkConfig
 
@@ -157,7 +158,8 @@ class AmputeeWalkEnv(WalkerEnvCore):
                  action_noise: float = 0.0,
                  fall_height: float = FALL_HEIGHT, max_knee_flexion: float = MAX_KNEE_FLEXION_RAD,
                  render_mode: str | None = None, formulation: str = "reduced", solver: dict[str, Any] | None = None,
-                 blas_threads: int | None = 1, gait_samples: bool = True, **renamed: Any):
+                 blas_threads: int | None = 1, gait_samples: bool = True, info_keys: list[str] | None = None,
+                 **renamed: Any):
         self._kwargs = {k: v for k, v in locals().items() if k not in ("self", "renamed", "__class__")}
         for key in renamed:
             if key in RENAMED_KEYWORDS:
@@ -168,6 +170,7 @@ class AmputeeWalkEnv(WalkerEnvCore):
         args = checked_arguments(self.CONFIG, self._kwargs)
         check_common(render_mode, self.metadata["render_modes"], gait_samples, formulation, blas_threads)
         check_fall_limits(fall_height, max_knee_flexion)
+        self._set_info_keys(info_keys)
         damping_bounds, extra = args["damping_bounds"], args["solver"]
         self.reward = Reward(args["reward_weights"])
         self.reward.check_env(self)

@@ -205,6 +205,17 @@ def _gait_samples_arg() -> Any:
                _flag("gait_samples", "whether the gait lab samples every solver step"))
 
 
+def _info_keys(v: Any) -> None:
+    if v is not None and (isinstance(v, (str, bytes)) or not isinstance(v, (list, tuple))):
+        raise ValueError(f"info_keys={short(v)}: give a list of per-step info keys (env.core.INFO_KEYS), [] for "
+                         "the event keys alone, or None for every key")
+
+
+def _info_keys_arg() -> Any:
+    return arg(None, "", "the per-step info keys to build (core.INFO_KEYS); None: all; the keys of events and an "
+               "episode's end come on their steps either way", _info_keys)
+
+
 @dataclass(frozen=True)
 class AmputeeWalkConfig:
     """The arguments of ``AmputeeWalk-v1`` (:class:`~amputee_gym.env.AmputeeWalkEnv`)."""
@@ -243,6 +254,7 @@ class AmputeeWalkConfig:
     solver: Any = _solver_arg()
     blas_threads: Any = _blas_threads_arg()
     gait_samples: bool = _gait_samples_arg()
+    info_keys: Any = _info_keys_arg()
 
 
 @dataclass(frozen=True)
@@ -303,9 +315,10 @@ class AmputeeWalkTrunkConfig:
     reflex_gains: Any = arg(None, "", "the reflex person's gains over its defaults (ReflexGains), {name: value}",
                             _reflex_gains, mapping=True)
     start: str = arg("standing", "", "where an episode starts: standing (the model's start, with its noise), or "
-                     "walking (the reflex person's: the scripted person's state after 4 s of walking at the commanded "
-                     "speed, 1.1 m/s without one, on the torque walker, seeded as the reset, carried onto the muscle "
-                     "walker)", _one_of("start", lambda: START_KINDS))
+                     "walking (the reflex person's: the scripted person's state at its sound heel strike after 4 s of "
+                     "walking at the commanded speed, 1.1 m/s without one, on the torque walker, seeded as the reset, "
+                     "carried onto the muscle walker)", _one_of("start", lambda: START_KINDS))
+    info_keys: Any = _info_keys_arg()
 
 
 #: the kinds of start of AmputeeWalkTrunk-v1's episodes

@@ -89,6 +89,26 @@ INFO_KEYS: dict[str, tuple[str, str]] = {
     "ground_reaction_N": ("N", "each foot's ground reaction (x, y), one row per foot"),
     "time_s": ("s", "the simulation time at the step's end"),
 }
+#: the info keys of a step's events and of an episode's end, which come on the steps they
+#: concern whatever ``info_keys`` asks: what wrappers and callers read to know what
+#: happened (the heel-strike decisions, the gait report at a time limit, the evaluation)
+EVENT_INFO_KEYS = ("events", "termination", "sim_failure", "unhealthy", "gait")
+
+
+def check_info_keys(keys: Any, valid: tuple[str, ...], where: str) -> frozenset[str] | None:
+    """``info_keys`` as a set (None: every key), each of ``valid``; a bad one is refused
+    naming it and the valid ones (``where``: the env's name)."""
+    if keys is None:
+        return None
+    if isinstance(keys, (str, bytes)) or not isinstance(keys, (list, tuple, set, frozenset)):
+        raise ValueError(f"{where}: info_keys={short(keys)}: give a list of some of {list(valid)}, [] for the "
+                         "event keys alone, or None for every key")
+    for k in keys:
+        if not isinstance(k, str) or k not in valid:
+            hint = " (it comes on the steps it concerns, whatever info_keys asks)" if k in EVENT_INFO_KEYS else ""
+            raise ValueError(f"{where}: info_keys names {short(k)}, which is not one of its per-step keys "
+                             f"{list(valid)}{hint}")
+    return frozenset(keys)
 
 
 # -------------------------------------------------------------------------------------
@@ -115,6 +135,15 @@ class WalkerEnvCore(JobStepping, gym.Env):
     #: std of the Gaussian noise on each action entry, in its [-1, 1] units (an env
     #: argument where the task has one)
     action_noise: float = 0.0
+    #: the task's per-step info keys beyond :data:`INFO_KEYS` (:meth:`_info_extras`')
+    INFO_EXTRAS: ClassVar[tuple[str, ...]] = ()
+    #: the per-step info keys the step builds (``info_keys``; None: all of them)
+    _info_keys: frozenset[str] | None = None
+
+    def _set_info_keys(self, keys: Any) -> None:
+        """Build only these per-step info keys (the ``info_keys`` argument; None: all).
+        :data:`EVENT_INFO_KEYS` come on the steps they concern either way."""
+        self._info_keys = check_info_keys(keys, tuple(INFO_KEYS) + self.INFO_EXTRAS, self.ENV_ID)
 
     def obs_index(self, name: str) -> int:
         """The index of observation entry ``name`` (:attr:`observation_names`, the
@@ -238,8 +267,9 @@ class WalkerEnvCore(JobStepping, gym.Env):
         ep.positive_work += pos_work
         ep.hydraulic_work += hyd
         ep.metabolic_energy += met
-        info = self._step_info(terms, v, pos_work, hyd, self.weight_N, self._ground_reaction_rows(aux), events, met)
-        info.update(self._info_extras())
+        info = self._step_info(terms, v, pos_work, hyd, aux, events, met)
+        if self.INFO_EXTRAS and (self._info_keys is None or not self._info_keys.isdisjoint(self.INFO_EXTRAS)):
+            info.update({k: v for k, v in self._info_extras().items() if self._info_keys is None or k in self._info_keys})
         info.update(ends)
         out = self._finish_step(self._get_obs(), reward, terminated, info)
         self._after_step()
@@ -268,21 +298,26 @@ class WalkerEnvCore(JobStepping, gym.Env):
         return {name: getattr(self, name)() for name in self.reward.reads}
 
     def _step_info(self, terms: dict[str, float], velocity_m_s: float, positive_work_J: float, hydraulic_J: float,
-                   weight_N: float, ground_reaction_N: np.ndarray, events: list,
-                   metabolic_J: float = 0.0) -> dict[str, Any]:
-        """The step's :data:`INFO_KEYS` (and ``events``, on a step with events: a key less
-        to merge in vector envs on most steps), from the step's work and the episode's
+                   aux: dict, events: list, metabolic_J: float = 0.0) -> dict[str, Any]:
+        """The step's :data:`INFO_KEYS` that ``info_keys`` asks (all by default), and
+        ``events`` on a step with events (a key less to merge in vector envs on most
+        steps), from the step's work, its kernel outputs ``aux`` and the episode's
         bookkeeping after it."""
-        ep, s, dt = self.episode, self.sim.state, self.control_dt
+        ep, s, dt, keys = self.episode, self.sim.state, self.control_dt, self._info_keys
         info = {
             "reward_terms": terms, "velocity_m_s": velocity_m_s, "actuator_power_W": positive_work_J / dt,
             "hydraulic_power_W": hydraulic_J / dt, "distance_m": ep.distance,
             "positive_actuator_work_J": ep.positive_work, "hydraulic_work_J": ep.hydraulic_work,
             "metabolic_power_W": metabolic_J / dt, "metabolic_energy_J": ep.metabolic_energy,
-            "steps": s.steps, "heel_strikes": ep.heel_strikes, "ground_reaction_N": ground_reaction_N, "time_s": s.t,
+            "steps": s.steps, "heel_strikes": ep.heel_strikes,
         }
-        if ep.distance > 1e-9:  # defined once the hip has moved forward
-            info["cost_of_transport"] = ep.energy_spent / (weight_N * ep.distance)
+        if keys is None or "ground_reaction_N" in keys:
+            info["ground_reaction_N"] = self._ground_reaction_rows(aux)
+        info["time_s"] = s.t
+        if keys is not None:
+            info = {k: v for k, v in info.items() if k in keys}
+        if ep.distance > 1e-9 and (keys is None or "cost_of_transport" in keys):  # once the hip has moved forward
+            info["cost_of_transport"] = ep.energy_spent / (self.weight_N * ep.distance)
         if events:
             info["events"] = [(e.t, e.kind, e.name) for e in events]
         return info
@@ -295,7 +330,8 @@ class WalkerEnvCore(JobStepping, gym.Env):
             info["termination"] = "non-finite state"
             obs = np.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0)
             reward = 0.0
-            info["reward_terms"] = {k: (v if math.isfinite(v) else 0.0) for k, v in info["reward_terms"].items()}
+            if "reward_terms" in info:
+                info["reward_terms"] = {k: (v if math.isfinite(v) else 0.0) for k, v in info["reward_terms"].items()}
             terminated = True
         if terminated and self.gait is not None:
             info["gait"] = self.gait_report()

@@ -17,6 +17,7 @@ The env follows Gymnasium's Walker2d-v5 in its parts: :meth:`_get_obs`,
 from __future__ import annotations
 
 import copy
+import math
 from types import MappingProxyType
 from typing import Any
 
@@ -59,22 +60,51 @@ MAX_SIM_DT_S = 5e-3
 #: the walking start's lead-in [s], and its speed [m/s] without a commanded speed
 WALKING_LEAD_IN_S = 4.0
 WALKING_START_SPEED_M_S = 1.1
+#: the leg (the walker map's label) at whose heel strike after the lead-in the walking
+#: start hands over, and the longest it waits for it [s]
+WALKING_HANDOVER_LEG = "sound"
+WALKING_HANDOVER_WAIT_S = 2.0
 
 
-def scripted_walking_state(speed_m_s: float, seed: int, env: "AmputeeWalkTrunkEnv | None" = None):
-    """The simulator state of the scripted person after :data:`WALKING_LEAD_IN_S` of walking
-    the torque walker (``AmputeeWalkTrunk-v1``, damping mode, its nominal setting) at
-    ``speed_m_s`` [m/s] from a reset seeded ``seed``: the reflex person's walking start.
-    ``env``: such an env, made with that commanded speed, to walk it in (else one is made)."""
+def scripted_walking_state(speed_m_s: float, seed: int, env: "AmputeeWalkTrunkEnv | None" = None,
+                           action: "np.ndarray | None" = None):
+    """The simulator state of the scripted person at its sound leg's first heel strike
+    after :data:`WALKING_LEAD_IN_S` of walking the torque walker (``AmputeeWalkTrunk-v1``,
+    damping mode, its nominal setting) at ``speed_m_s`` [m/s] from a reset seeded ``seed``:
+    the reflex person's walking start. A heel strike is the end of the first control step
+    at which the leg's contacts carry more than the gait lab's
+    :data:`~amputee_gym.gait_lab.measures.TOE_OFF_FORCE_N` after at least
+    :data:`~amputee_gym.gait_lab.measures.MIN_SWING_S` without (a scuff is not a swing's
+    end), so that every start begins at one phase of the gait, where at 4 s the phase
+    varies with the seed and the speed. The hydraulic stays at its nominal setting (the
+    model file's), where the scripted person walks 8 s at 0.8, 1.1 and 1.3 m/s; at the
+    damping action's middle (1500 N·s/m each way) it falls after 5-8 s (docs/results.md
+    §19). ``env``: such an env, made with that commanded speed, to walk it in (else one is
+    made); ``action``: the damping action the lead-in holds instead of the nominal setting
+    (an experiment's)."""
+    from ..gait_lab.measures import MIN_SWING_S, TOE_OFF_FORCE_N
+
     if env is None:
-        env = AmputeeWalkTrunkEnv(action_mode="damping", target_speed_m_s=speed_m_s, gait_samples=False)
+        env = AmputeeWalkTrunkEnv(action_mode="damping", target_speed_m_s=speed_m_s, gait_samples=False,
+                                  info_keys=[])
     env.reset(seed=seed)
-    a = np.zeros(env.action_space.shape, dtype=np.float32)
-    for _ in range(int(round(WALKING_LEAD_IN_S / env.control_dt))):
+    a = np.asarray(env.actions.nominal() if action is None else action, dtype=np.float32)
+    forces = [env.cs.aux_layout.index(f"{c}.normal_force") for c in env.body.contacts[WALKING_HANDOVER_LEG]]
+    lead, wait = int(round(WALKING_LEAD_IN_S / env.control_dt)), int(round(WALKING_HANDOVER_WAIT_S / env.control_dt))
+    swing = math.ceil(MIN_SWING_S / env.control_dt - 1e-9)  # the least swing, in control steps
+    airborne = 0
+    for k in range(lead + wait):
         if env.step(a)[2]:
             raise RuntimeError(f"the scripted person fell in its walking lead-in at {speed_m_s:g} m/s (seed {seed}); "
-                               "give a speed in 0.8-1.2 m/s, where it walks")
-    return env.sim.get_state()
+                               "give a speed in 0.8-1.3 m/s, where it walks")
+        raw = env.sim.aux()["raw"]
+        loaded = sum(float(raw[i]) for i in forces) > TOE_OFF_FORCE_N
+        if loaded and airborne >= swing and k + 1 >= lead:
+            return env.sim.get_state()
+        airborne = 0 if loaded else airborne + 1
+    raise RuntimeError(f"the scripted person's {WALKING_HANDOVER_LEG} leg struck no heel within "
+                       f"{WALKING_HANDOVER_WAIT_S:g} s after its {WALKING_LEAD_IN_S:g} s lead-in at {speed_m_s:g} m/s "
+                       f"(seed {seed}); give a speed in 0.8-1.3 m/s, where it walks")
 
 
 class AmputeeWalkTrunkEnv(WalkerEnvCore):
@@ -149,9 +179,11 @@ class AmputeeWalkTrunkEnv(WalkerEnvCore):
                  target_speed_m_s: float | tuple[float, float] | None = None, push: Any = None,
                  randomize: dict[str, Any] | None = None, observation: str | None = None,
                  sensing: dict[str, Any] | None = None, residual_fraction: Any = None, person: str | None = None,
-                 reflex_gains: dict[str, float] | None = None, start: str = "standing"):
+                 reflex_gains: dict[str, float] | None = None, start: str = "standing",
+                 info_keys: list[str] | None = None):
         self._kwargs = {k: v for k, v in locals().items() if k not in ("self", "__class__")}
         args = checked_arguments(self.CONFIG, self._kwargs)
+        self._set_info_keys(info_keys)
         n_sub = check_timing(control_dt, sim_dt, MAX_SIM_DT_S, "the contacts' stiffness needs small steps")
         check_common(render_mode, self.metadata["render_modes"], gait_samples, formulation, blas_threads)
         terrain_draw = TerrainDraw.build(terrain) if isinstance(terrain, dict) else None  # level at the start
@@ -361,7 +393,8 @@ class AmputeeWalkTrunkEnv(WalkerEnvCore):
         starts from a walking state: the scripted person walks the torque walker
         (``AmputeeWalkTrunk-v1``, damping mode, its nominal setting) for
         :data:`WALKING_LEAD_IN_S` at the commanded speed (:data:`WALKING_START_SPEED_M_S`
-        without one), from a reset seeded as this one (drawn from this env's generator
+        without one) and on to its sound leg's next heel strike
+        (:func:`scripted_walking_state`), from a reset seeded as this one (drawn from this env's generator
         where the reset has no seed), on level ground; its positions, rates and contacts'
         stick-slip state are carried onto this env's muscle walker
         (:func:`~amputee_gym.solver.carry.carry_state`), whose parameters (the episode's
@@ -372,13 +405,14 @@ class AmputeeWalkTrunkEnv(WalkerEnvCore):
         v = WALKING_START_SPEED_M_S if v is None else float(v)
         if self._lead is None or self._lead[0] != v:  # one lead-in env, remade when the speed changes
             self._close_lead()
-            self._lead = (v, AmputeeWalkTrunkEnv(action_mode="damping", target_speed_m_s=v, gait_samples=False))
+            self._lead = (v, AmputeeWalkTrunkEnv(action_mode="damping", target_speed_m_s=v, gait_samples=False,
+                                                 info_keys=[]))
         lead = self._lead[1]
         end = scripted_walking_state(v, seed if seed is not None else int(self.np_random.integers(2 ** 31 - 1)),
                                      lead)
         q = lead.sim.aux(end)["q"]
-        for name in (c for names in self.body.contacts.values() for c in names):  # the lead-in walked level ground
-            x = float(q[self.cs.index(self.model.element(name).nodes[0], "x")])
+        for name in (c for names in lead.body.contacts.values() for c in names):  # the lead-in walked level ground
+            x = float(q[lead.cs.index(lead.model.element(name).nodes[0], "x")])
             if abs(float(self.sim.terrain.height(x))) > 1e-9:
                 raise ValueError(f"start='walking': the walking start leaves {name} at x = {x:.2f} m, where this "
                                  f"episode's ground is not level ({float(self.sim.terrain.height(x)):+.3f} m); give a "

@@ -13,7 +13,10 @@ Baselines: ``scripted`` (the scripted person of ``amputee_gym/control/simbicon.p
 ``AmputeeWalkTrunk-v1`` in ``body_pd`` mode at ``--speed`` m/s, default 1.1, with its
 committed gains; ``--push J`` adds the env's push of J N·s, ``--push-direction``
 forward, backward or random; ``--slope`` walks it on a slope rising from x = 0.3 m),
-``passive`` (zero torque, nominal damping), ``best_fixed_damping`` (the
+``reflex`` (the reflex person of ``amputee_gym/control/reflex.py`` walking the muscle
+walker from its walking start at ``--speed``, with the gains and the hydraulic setting of
+``--gains FILE``, default ``configs/reflex/amputee_1.1.json``; ``--slope`` rises after 6 m
+of level ground, ``--push`` as for ``scripted``), ``passive`` (zero torque, nominal damping), ``best_fixed_damping`` (the
 best constant damping of a grid, chosen on the same seeds), ``pd_hip`` (a scripted PD
 hip swing), ``powered_gait`` (the periodic hip-torque gait of
 ``amputee_gym/gaits/amputee_walker_powered.json``, or ``--gait FILE``, played open loop;
@@ -85,6 +88,7 @@ from amputee_gym.evaluation import (
     powered_gait_policy,
     scripted_policy,
 )
+from amputee_gym.finite import is_number
 from amputee_gym.walkers.powered import load_gait
 from amputee_gym.training.runs import (  # noqa: F401  (the run-folder API, named here too)
     CHECKOUT,
@@ -106,7 +110,9 @@ from amputee_gym.training.runs import (  # noqa: F401  (the run-folder API, name
 )
 
 _finite = json_safe
-BASELINES = ("passive", "best_fixed_damping", "pd_hip", "powered_gait", "scripted")
+BASELINES = ("passive", "best_fixed_damping", "pd_hip", "powered_gait", "scripted", "reflex")
+#: the reflex baseline's gains file by default: the amputee's tuned set at 1.1 m/s
+REFLEX_GAINS = Path(__file__).resolve().parents[2] / "configs" / "reflex" / "amputee_1.1.json"
 #: the periodic powered gait the ``powered_gait`` baseline plays (scripts/powered_gait.py)
 POWERED_GAIT = Path(__file__).resolve().parents[1] / "gaits" / "amputee_walker_powered.json"
 
@@ -123,6 +129,55 @@ def scripted_env_kwargs(speed_m_s: float, slope_deg: float | None = None, push_N
     if push_Ns is not None:
         kw["push"] = {"impulse_Ns": float(push_Ns), "direction": push_direction}
     return kw
+
+
+def reflex_gains_file(path: str | Path) -> dict:
+    """An amputee's gains file of ``experiments/tune_reflex.py`` (a ``configs/reflex/*.json``
+    or a ``best.json``): its ``gains``, checked, and its hydraulic's ``damping_action``."""
+    from amputee_gym.control.reflex import ReflexGains
+
+    try:
+        entry = json.loads(Path(path).read_text())
+        ReflexGains.check_mapping(entry["gains"])
+        act = [float(v) for v in entry["damping_action"]]
+    except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
+        raise SystemExit(f"--gains {path}: not an amputee's gains file with gains and damping_action "
+                         f"(configs/reflex/amputee_*.json) ({exc})") from None
+    if entry.get("body", "amputee") != "amputee" or len(act) != 2 or not all(-1.0 <= v <= 1.0 for v in act):
+        raise SystemExit(f"--gains {path}: the reflex baseline walks the amputee; give an amputee's gains file, "
+                         "whose damping_action is two numbers in [-1, 1]")
+    speed = entry.get("speed_m_s")
+    if speed is not None and not (is_number(speed) and 0.8 <= float(speed) <= 1.3):
+        raise SystemExit(f"--gains {path}: its speed_m_s {speed!r} is not a walking start's speed (0.8-1.3 m/s)")
+    return {"gains": dict(entry["gains"]), "damping_action": act, "speed_m_s": speed}
+
+
+def reflex_env_kwargs(gains: dict, speed_m_s: float, slope_deg: float | None = None, push_Ns: float | None = None,
+                      push_direction: str = "random") -> dict:
+    """The ``AmputeeWalkTrunk-v1`` arguments the ``reflex`` baseline walks in: the muscle
+    walker in ``damping`` mode, the reflex person with ``gains`` from its walking start at
+    ``speed_m_s`` [m/s], a slope [deg] rising after the 6 m of level ground the walking start
+    needs, a push [N·s]."""
+    from amputee_gym.model.terrain import Terrain
+
+    kw: dict = {"model": "amputee_walker_muscle", "action_mode": "damping", "person": "reflex", "start": "walking",
+                "reflex_gains": gains, "target_speed_m_s": float(speed_m_s)}
+    if slope_deg:
+        kw["terrain"] = Terrain.slope(np.radians(slope_deg), flat_until_m=6.0)
+    if push_Ns is not None:
+        kw["push"] = {"impulse_Ns": float(push_Ns), "direction": push_direction}
+    return kw
+
+
+def constant_action_policy(action: list[float], name: str):
+    """The same action every step (the reflex baseline's hydraulic setting)."""
+    a = np.asarray(action, dtype=np.float32)
+
+    def policy(obs: np.ndarray, env) -> np.ndarray:
+        return a
+
+    policy.__name__ = name
+    return policy
 
 
 def best_fixed_damping(env_kwargs: dict, seeds: list[int], grid: int = 4, action_noise: float = 0.0,
@@ -177,11 +232,12 @@ def battery_command(args) -> int:
         raise SystemExit(f"--battery-seed: {e}" if args.battery_seed is not None and "battery seed" in str(e)
                          else str(e)) from None
     for flag, value in (("--rerun", args.rerun), ("--config", args.config), ("--plots", args.plots),
-                        ("--slope", args.slope), ("--push", args.push), ("--start-noise", args.start_noise)):
+                        ("--slope", args.slope), ("--push", args.push), ("--start-noise", args.start_noise),
+                        ("--speed", args.speed), ("--gains", args.gains)):
         if value is not None:
             raise SystemExit(f"{flag}: not with --battery (the battery sets every condition)")
     for flag, value, default in (("--action-noise", args.action_noise, 0.0), ("--seconds", args.seconds, 20.0),
-                                 ("--speed", args.speed, 1.1), ("--push-direction", args.push_direction, "random"),
+                                 ("--push-direction", args.push_direction, "random"),
                                  ("--gait-start", args.gait_start, "cycle")):
         if value != default:
             raise SystemExit(f"{flag}: not with --battery (the battery sets every condition and its horizon)")
@@ -320,10 +376,13 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
                     help="write the first episode's gait-cycle picture and curves (and the trunk walker's sheet): "
                          "DIR/gait_cycle.png, "
                          "DIR/gait_cycle.json (the folder is created)")
-    ap.add_argument("--speed", type=float, default=1.1, metavar="V",
-                    help="the scripted baseline's commanded speed [m/s] (target_speed_m_s); default 1.1")
+    ap.add_argument("--speed", type=float, default=None, metavar="V",
+                    help="the scripted baseline's commanded speed, or the reflex baseline's walking start's [m/s] "
+                         "(target_speed_m_s); default 1.1, or the reflex gains file's speed")
     ap.add_argument("--push", type=float, default=None, metavar="J",
-                    help="the scripted baseline's push [N·s] (the trunk env's push argument)")
+                    help="the scripted or reflex baseline's push [N·s] (the trunk env's push argument)")
+    ap.add_argument("--gains", default=None, metavar="FILE",
+                    help="the reflex baseline's gains file (default configs/reflex/amputee_1.1.json)")
     ap.add_argument("--push-direction", choices=("forward", "backward", "random"), default="random",
                     help="the push's direction; default random (drawn per episode)")
     ap.add_argument("--battery", default=None, metavar="NAME",
@@ -351,6 +410,8 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
         args.episodes = 20
     if args.damping is not None or args.condition is not None or args.battery_seed is not None:
         raise SystemExit("--damping, --condition and --battery-seed are for a battery: give --battery NAME")
+    if args.gains is not None and args.target != "reflex":
+        raise SystemExit(f"--gains: the reflex baseline's gains file; {args.target!r} takes none")
     if args.reps < 100:
         raise SystemExit(f"--reps {args.reps}: give at least 100 bootstrap resamples")
     if not 1 <= args.episodes <= MAX_EPISODES:
@@ -388,6 +449,8 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
     if args.target == "scripted":
         if args.config is not None:
             raise SystemExit("--config: the scripted baseline walks AmputeeWalkTrunk-v1 (--speed, --slope, --push)")
+        if args.speed is None:
+            args.speed = 1.1
         if not (np.isfinite(args.speed) and 0 < args.speed <= 5):
             raise SystemExit(f"--speed {args.speed}: give a commanded speed in (0, 5] m/s")
         if args.push is not None and not (np.isfinite(args.push) and 0 <= args.push <= 500):
@@ -399,6 +462,31 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
         env, policy = make_env(kw, trunk=True), scripted_policy()
         name = f"scripted {args.speed:g} m/s" + (f", push {args.push:g} N·s {args.push_direction}"
                                                  if args.push is not None else "")
+        res = evaluate(env, policy, seeds, max_steps=n, action_noise=args.action_noise, kinetics=True)
+        if args.rerun:
+            _record(kw, policy, seeds[0], args.rerun, n, trunk=True)
+        if args.plots:
+            gait_plots(kw, policy, seeds[0], args.plots, n, None, name, trunk=True)
+    elif args.target == "reflex":
+        if args.config is not None:
+            raise SystemExit("--config: the reflex baseline walks AmputeeWalkTrunk-v1's muscle walker (--gains, "
+                             "--speed, --slope, --push)")
+        entry = reflex_gains_file(args.gains or REFLEX_GAINS)
+        speed = args.speed if args.speed is not None else float(entry["speed_m_s"] or 1.1)
+        if not (np.isfinite(speed) and 0.8 <= speed <= 1.3):
+            raise SystemExit(f"--speed {speed:g}: the reflex baseline starts from the scripted person's walking at "
+                             "this speed; give 0.8-1.3 m/s")
+        if args.push is not None and not (np.isfinite(args.push) and 0 <= args.push <= 500):
+            raise SystemExit(f"--push {args.push}: give an impulse in [0, 500] N·s")
+        kw = reflex_env_kwargs(entry["gains"], speed, args.slope, args.push, args.push_direction)
+        if args.start_noise is not None:
+            raise SystemExit("--start-noise: the reflex baseline starts from the scripted person's walking state, "
+                             "which has none of its own")
+        n = horizon_steps(kw, args.seconds)
+        env = make_env(kw, trunk=True)
+        name = f"reflex person ({Path(args.gains or REFLEX_GAINS).name}), walking start at {speed:g} m/s" + (
+            f", push {args.push:g} N·s {args.push_direction}" if args.push is not None else "")
+        policy = constant_action_policy(entry["damping_action"], name)
         res = evaluate(env, policy, seeds, max_steps=n, action_noise=args.action_noise, kinetics=True)
         if args.rerun:
             _record(kw, policy, seeds[0], args.rerun, n, trunk=True)

@@ -51,6 +51,7 @@ import gymnasium as gym
 import numpy as np
 import yaml
 
+from amputee_gym.env.core import INFO_KEYS
 from amputee_gym.outputs import folder_problem
 from amputee_gym.training.policy_files import (
     STATISTICS_NAME,
@@ -105,14 +106,22 @@ class RunSteps(gym.Wrapper):
         return obs, reward, terminated, truncated, info
 
 
+#: the per-step info keys a training env builds (``info_keys``): the monitor's
+#: (:data:`~amputee_gym.training.run_folder.MONITOR_KEYS`) that the env gives; SB3 reads
+#: only the keys its wrappers add, and the event keys come on their steps either way
+TRAINING_INFO_KEYS = tuple(k for k in MONITOR_KEYS if k in INFO_KEYS)
+
+
 def make_env(env_kwargs: dict, max_episode_steps: int, decision: str = "control",
              controller: str | None = None) -> gym.Env:
     """The env that training steps, without its monitor: AmputeeWalkEnv, the swing
-    controller, the time limit, and the heel-strike decisions."""
+    controller, the time limit, and the heel-strike decisions. Its step builds the info
+    that the monitor and SB3 read (:data:`TRAINING_INFO_KEYS`) unless ``env_kwargs`` names
+    ``info_keys``."""
     import amputee_gym  # noqa: F401
     from amputee_gym.env import env_from_kwargs
 
-    env: gym.Env = env_from_kwargs(env_kwargs)
+    env: gym.Env = env_from_kwargs({"info_keys": list(TRAINING_INFO_KEYS), **env_kwargs})
     if controller == "hip_swing":
         from amputee_gym.env.step_decisions import HipSwingActions
 
