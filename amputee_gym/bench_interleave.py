@@ -59,20 +59,34 @@ class CaseSpec:
     kwargs: dict = field(default_factory=dict)
     tree: str = "current"
     description: str = ""
+    #: the environment variable naming the Python the case runs in (a peer's own venv), or
+    #: None: this Python
+    python_var: str | None = None
+
+    def python(self) -> str | None:
+        """The case's interpreter: this one, or the one its :attr:`python_var` names."""
+        if self.python_var is None:
+            return None
+        path = os.environ.get(self.python_var)
+        if not path or not Path(path).is_file() or not os.access(path, os.X_OK):
+            raise BenchError(f"this case runs in a Python of its own: set {self.python_var} to that venv's "
+                             f"bin/python (now {_shown(repr(path))}); docs/performance.md shows how to make it")
+        return path
 
 
 CASES: dict[str, CaseSpec] = {}
 
 
 def register_case(name: str, factory: str, kwargs: dict | None = None, tree: str = "current",
-                  description: str = "") -> None:
-    """Add (or replace) the bench case ``name``; ``kwargs`` must be JSON-serialisable."""
+                  description: str = "", python_var: str | None = None) -> None:
+    """Add (or replace) the bench case ``name``; ``kwargs`` must be JSON-serialisable;
+    ``python_var``: the environment variable naming the Python it runs in (None: this one)."""
     if not isinstance(name, str) or not name.strip():
         raise ValueError(f"case name {name!r}: give a non-empty string")
     if tree not in TREES:
         raise ValueError(f"case {name!r}: tree={tree!r}; valid: {TREES}")
     json.dumps(kwargs or {})  # the worker receives them as JSON
-    CASES[name] = CaseSpec(factory, dict(kwargs or {}), tree, description)
+    CASES[name] = CaseSpec(factory, dict(kwargs or {}), tree, description, python_var)
 
 
 _OUR_KWARGS = {"control_dt": CONTROL_DT_S, "sim_dt": SIM_DT_S}
@@ -121,6 +135,29 @@ for _name, _env, _mode in (("AmputeeWalk-v1 hip", "AmputeeWalk-v1", "hip"),
                    "n_envs": 8, "threads": 1},
                   description=f"{_name}: 8 envs in one BatchedVecEnv on 1 C thread, each step's info only the "
                               "training envs' (info_keys=['distance_m'])")
+
+#: the environment variable naming the Python with EnvPool (a venv of its own:
+#: docs/performance.md, "EnvPool, the batched peer")
+ENVPOOL_PYTHON_VAR = "AMPUTEE_GYM_ENVPOOL_PYTHON"
+for _threads in (1, 2):
+    register_case(f"EnvPool Walker2d-v4, 8 envs, {_threads} thread{'s' if _threads > 1 else ''}", "envpool_case",
+                  {"task_id": "Walker2d-v4", "n_envs": 8, "threads": _threads},
+                  description=f"EnvPool's Walker2d-v4 (MuJoCo in C++), 8 envs a batch on {_threads} thread(s), "
+                              "random actions in ±0.2, in the Python that $AMPUTEE_GYM_ENVPOOL_PYTHON names",
+                  python_var=ENVPOOL_PYTHON_VAR)
+
+#: the environment variable naming the Python with MyoSuite 3.0.0 (a venv of its own, with
+#: the MuJoCo it pins), whose cases are judged against that venv's own Walker2d-v5
+MYOSUITE_PYTHON_VAR = "AMPUTEE_GYM_MYOSUITE_PYTHON"
+MYOSUITE_WALKER2D = "Walker2d-v5 (MyoSuite's venv)"
+register_case(MYOSUITE_WALKER2D, "gym_case", {"env_id": "Walker2d-v5"},
+              description="gymnasium's MuJoCo Walker2d-v5 in MyoSuite's venv (its MuJoCo), random actions in ±0.2",
+              python_var=MYOSUITE_PYTHON_VAR)
+for _myo, _what in (("myoLegWalk-v0", "80 muscles"), ("myoChallengeOslRunFixed-v0", "the OSL prosthesis")):
+    register_case(f"MyoSuite {_myo}", "gym_case", {"env_id": _myo},
+                  description=f"MyoSuite 3.0.0's {_myo} ({_what}), random actions in ±0.2, in the Python that "
+                              "$AMPUTEE_GYM_MYOSUITE_PYTHON names",
+                  python_var=MYOSUITE_PYTHON_VAR)
 
 #: the cases run when none are named (the baseline's where a baseline tree is given)
 DEFAULT_CASES = (WALKER2D, HIP, TRUNK)
@@ -174,6 +211,7 @@ def check_cases(names: Sequence[str], baseline_tree: Path | None) -> list[str]:
     for n in names:
         if n not in CASES:
             raise BenchError(f"bench case {_shown(repr(n))} is not registered; valid: {sorted(CASES)}")
+        CASES[n].python()  # a case's own Python is there before any worker starts
         if CASES[n].tree == "baseline" and baseline_tree is None:
             raise BenchError(f"bench case {n!r} runs in the baseline checkout: give --baseline-tree DIR")
         if n in out:
@@ -336,7 +374,7 @@ def run_interleaved(names: Sequence[str], rounds: int = 20, slice_s: float = 0.5
     try:
         for n in names:  # one at a time: a worker's build and warm-up has the machine to itself
             say(f"starting and warming up {n}")
-            w = Worker(n, CASES[n], trees[CASES[n].tree], warmup_steps)
+            w = Worker(n, CASES[n], trees[CASES[n].tree], warmup_steps, CASES[n].python())
             workers[n] = w
             w.wait_ready()
         log: list[dict[str, dict]] = []

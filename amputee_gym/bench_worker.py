@@ -44,6 +44,8 @@ class GymCase:
 
         if env_id.startswith("Amputee"):
             import amputee_gym  # noqa: F401  (registers the envs of whichever tree is on the path)
+        elif env_id.startswith("myo"):
+            import myosuite  # noqa: F401  (registers MyoSuite's envs, in a Python that has it)
         self.env = gym.make(env_id, **(env_kwargs or {}))
         self.env_id = env_id
         self.env.reset(seed=seed)
@@ -187,8 +189,51 @@ class BatchedCase:
         self.venv.close()
 
 
+class EnvPoolCase:
+    """EnvPool's ``task_id`` (the batched peer: the whole env in C++, a batch per call),
+    ``n_envs`` envs on ``threads`` threads, synchronous, under uniform random actions in
+    ±``action_scale``, its own auto-reset; each batch step counts ``n_envs`` env steps of
+    its control period (frame_skip × the MuJoCo model's timestep). Runs in a Python that
+    has ``envpool``: the case's interpreter (``amputee_gym.bench_interleave``)."""
+
+    def __init__(self, task_id: str = "Walker2d-v4", n_envs: int = 8, threads: int = 1, seed: int = 0,
+                 action_scale: float = 0.2, model_timestep_s: float = 0.002):
+        import envpool
+        import numpy as np
+
+        self.env = envpool.make_gymnasium(task_id, num_envs=n_envs, batch_size=n_envs, num_threads=threads,
+                                          seed=seed)
+        self.env.reset()
+        frame_skip = int(self.env.spec.config.frame_skip)
+        self.control_dt_s = frame_skip * float(model_timestep_s)
+        self.n, self.scale, self._np, self.threads, self.task_id = n_envs, action_scale, np, threads, task_id
+        self.rng = np.random.default_rng(seed)
+        self.shape = (n_envs, *self.env.action_space.shape)
+        self.version = envpool.__version__
+
+    def slice(self, seconds: float) -> tuple[int, float, int, int]:
+        """Batch steps for at least ``seconds``; (env steps, simulated s, 0, 0)."""
+        np = self._np
+        k, t_end = 0, time.perf_counter() + seconds
+        while True:
+            self.env.step(self.rng.uniform(-self.scale, self.scale, self.shape).astype(np.float32))
+            k += 1
+            if time.perf_counter() >= t_end:
+                return k * self.n, k * self.n * self.control_dt_s, 0, 0
+
+    def meta(self) -> dict:
+        """The task, the batch, the threads, the control period and EnvPool's version."""
+        return {"env_id": self.task_id, "n_envs": self.n, "threads": self.threads, "control_dt_s": self.control_dt_s,
+                "envpool": self.version}
+
+    def close(self) -> None:
+        """Close the pool."""
+        self.env.close()
+
+
 #: factories a SPEC may name without a module
-FACTORIES: dict[str, Callable[..., Any]] = {"gym_case": gym_case, "fake_case": FakeCase, "batched_case": BatchedCase}
+FACTORIES: dict[str, Callable[..., Any]] = {"gym_case": gym_case, "fake_case": FakeCase, "batched_case": BatchedCase,
+                                            "envpool_case": EnvPoolCase}
 
 
 def resolve_factory(name: str) -> Callable[..., Any]:

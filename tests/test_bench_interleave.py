@@ -173,3 +173,14 @@ def test_baseline_worker_imports_the_package_of_its_tree(tmp_path, capsys):
         assert d["cases"][n]["newton_iters_per_solver_step"] >= 1.0
     assert d["cases"][bi.HIP]["ratios"][bi.BASELINE_HIP]["sim_s"]["n"] == 2
     assert d["trees"]["baseline"] == {"dir": str(tmp_path.resolve()), "commit": None}  # not a git checkout
+
+
+def test_a_case_in_a_python_of_its_own_is_refused_without_it_naming_the_variable(monkeypatch):
+    from amputee_gym.bench_interleave import ENVPOOL_PYTHON_VAR, BenchError, check_cases
+
+    monkeypatch.delenv(ENVPOOL_PYTHON_VAR, raising=False)
+    with pytest.raises(BenchError, match=f"set {ENVPOOL_PYTHON_VAR} to that venv's bin/python"):
+        check_cases(["EnvPool Walker2d-v4, 8 envs, 1 thread"], None)
+    monkeypatch.setenv(ENVPOOL_PYTHON_VAR, "/no/such/python")
+    with pytest.raises(BenchError, match="/no/such/python"):
+        check_cases(["EnvPool Walker2d-v4, 8 envs, 2 threads"], None)
