@@ -2,6 +2,7 @@
 
     python experiments/tune_reflex.py OUT_DIR [--body amputee|able] [--start GAINS.json]
                                       [--minutes M] [--workers W] [--seconds S] [--speed V] [--popsize N]
+                                      [--battery NAME [--per-condition K]] [--sigma0 S]
 
 The search runs over every gain of :class:`~amputee_gym.control.reflex.ReflexGains`, each
 as the logarithm of its ratio to the published value (Thatte & Geyer's ControlParams.m;
@@ -15,9 +16,9 @@ its speed × (1 + 0.03 N(0, 1)) per seed).
 A reflex model starts
 walking from a walking state, as Thatte & Geyer's model code starts at 1.3 m/s
 (``ControlParams.m``, ``vx0``): each episode begins
-from the scripted SIMBICON person's state on the trunk walker (the same skeleton) after
-:data:`LEAD_IN_S` of walking at ``--speed``, the muscles' fibres at their balance with the
-tendons. A candidate's cost over ``--seconds`` (default 10 s) of each of its episodes is,
+from the scripted SIMBICON person's state on the trunk walker (the same skeleton) at its
+sound leg's first heel strike after :data:`LEAD_IN_S` of walking at ``--speed``, the
+muscles' fibres at their balance with the tendons. A candidate's cost over ``--seconds`` (default 10 s) of each of its episodes is,
 the metabolic cost of transport, the speed's error and the falls,
 
     100 (1 − min(d, v T) / (v T)) + 10 fell + 10 |v̄ − v| + COT_met
@@ -28,6 +29,14 @@ fall or under 0.5 m). The distance term leads: with a cost on time walked alone,
 standing still is the optimum a search finds (docs/results.md §19).
 The human-likeness measures stay out of the cost. Episodes are seeded, so a candidate's cost
 is a function of its gains.
+
+The robustness stage (``--battery NAME``, the amputee only, e.g. ``reflex_damping``) takes
+its episodes from a battery's conditions instead (slopes, rough ground, pushes: each
+condition's env as the battery makes it, with its walking start), ``--per-condition K`` of
+each, on the seeds ``1000 k + j`` of condition k (the batteries' own seeds start at 60000,
+so a battery judges the result on starts the search never saw; so does ``--battery-seed S``
+for S of 5000 or more, whose seeds miss these too), with the same cost.
+``--sigma0`` sets the first step size, smaller for a stage that refines a tuned set.
 
 OUT_DIR gets ``cma.pkl`` (the optimiser's state after every generation, so that a run
 stopped at any point resumes where it stopped when started again with the same OUT_DIR;
@@ -86,17 +95,45 @@ def trunk_cs():
 
 
 def walking_state(speed: float, seed: int):
-    """The scripted person's simulator state after :data:`LEAD_IN_S` of walking at ``speed``
-    (``env.trunk_walk.scripted_walking_state``, the env's ``start="walking"``)."""
+    """The scripted person's simulator state at its sound leg's first heel strike after
+    :data:`LEAD_IN_S` of walking at ``speed`` (``env.trunk_walk.scripted_walking_state``, the
+    env's ``start="walking"``)."""
     from amputee_gym.env.trunk_walk import scripted_walking_state
 
     return scripted_walking_state(speed, seed)
 
 
-def _init(speed: float, seconds: float, body: str = "amputee") -> None:
+def battery_episodes(name: str, per_condition: int) -> list[tuple[str, int]]:
+    """The robustness stage's episodes: (condition, seed) for ``per_condition`` seeds of each
+    of battery ``name``'s conditions, condition k's on ``1000 k``, ``1000 k + 1``, ...
+    (none of them the battery's own)."""
+    from amputee_gym.battery import load_battery
+
+    b = load_battery(name)
+    episodes = [(c, 1000 * k + j) for k, c in enumerate(b.conditions) for j in range(per_condition)]
+    own = {s for k in range(len(b.conditions)) for s in b.seeds(k)}
+    if own & {seed for _, seed in episodes}:
+        raise SystemExit(f"--battery {name}: its own seeds (from {b.seed}) overlap the tuning's; the battery would "
+                         "not judge the result on starts the search never saw")
+    return episodes
+
+
+def _init(speed: float, seconds: float, body: str = "amputee", battery: str | None = None,
+          per_condition: int = 1) -> None:
     from amputee_gym.env.trunk_walk import AmputeeWalkTrunkEnv
 
     _WORKER["speed"], _WORKER["seconds"], _WORKER["body"] = speed, seconds, body
+    _WORKER["battery"] = battery
+    if battery is not None:
+        from amputee_gym.battery import load_battery
+
+        b = load_battery(battery)
+        _WORKER["episodes"] = battery_episodes(battery, per_condition)
+        _WORKER["envs"] = {c: AmputeeWalkTrunkEnv(**{**b.condition_kwargs(c, "damping"), "target_speed_m_s": speed,
+                                                     "gait_samples": False})
+                           for c in b.conditions}
+        _WORKER["mass_kg"] = float(next(iter(_WORKER["envs"].values())).model.walker.body_mass_kg)
+        return
     if body == "able":
         from amputee_gym.control.reflex_walk import ReflexWalk, pendulum_start
 
@@ -124,12 +161,16 @@ def episode(env, start, gains: dict[str, float], seconds: float, seed: int, acti
     carry_state(env.sim, start, start_cs or trunk_cs())
     if env.gait is not None:  # the gait lab's record starts at the walking start
         env.gait.reset_streams(env.sim.state)
+    return _walk(env, seconds, np.zeros(env.action_space.shape, dtype=np.float32) if action is None else action)
+
+
+def _walk(env, seconds: float, action: np.ndarray) -> dict:
+    """Step ``env`` for ``seconds`` under ``action`` or to its first fall: :func:`episode`'s report."""
     hip = env.body.hip_xy[0]
     x0, e0, t0 = float(env.sim.aux()["q"][hip]), env.sim.state.energy.metabolic, env.sim.state.t
-    a = np.zeros(env.action_space.shape, dtype=np.float32) if action is None else action
     fell, info = False, {}
     for _ in range(int(round(seconds / env.control_dt))):
-        _o, _r, fell, _t, info = env.step(a)
+        _o, _r, fell, _t, info = env.step(action)
         if fell:
             break
     t = env.sim.state.t - t0
@@ -137,6 +178,16 @@ def episode(env, start, gains: dict[str, float], seconds: float, seed: int, acti
     return {"time_s": t, "fell": bool(fell), "speed_m_s": dx / t if t > 0 else 0.0,
             "metabolic_J": env.sim.state.energy.metabolic - e0, "distance_m": dx,
             "why": info.get("termination") if fell else None}
+
+
+def condition_episode(env, gains: dict[str, float], seconds: float, seed: int, action: np.ndarray) -> dict:
+    """One reflex episode of a battery condition's ``env`` (its own walking start, terrain and
+    push, seeded ``seed``), with ``gains``: as :func:`episode` reports it."""
+    from amputee_gym.control.reflex import ReflexGains
+
+    env.reset(seed=seed)
+    env.sim.neural.gains = ReflexGains.from_mapping(gains)
+    return _walk(env, seconds, action)
 
 
 def start_point(path: Path | None, body: str) -> np.ndarray:
@@ -172,9 +223,15 @@ def dimension(body: str) -> int:
 def cost(x: np.ndarray) -> tuple[float, list[dict]]:
     T, v, mass = _WORKER["seconds"], _WORKER["speed"], _WORKER["mass_kg"]
     total, rows = 0.0, []
-    for seed, start in zip(SEEDS, _WORKER["starts"]):
+    if _WORKER["battery"] is not None:
+        plan = [(seed, None, cond) for cond, seed in _WORKER["episodes"]]
+    else:
+        plan = [(seed, start, None) for seed, start in zip(SEEDS, _WORKER["starts"])]
+    for seed, start, cond in plan:
         try:
-            if _WORKER["body"] == "able":
+            if cond is not None:
+                r = condition_episode(_WORKER["envs"][cond], to_gains(x), T, seed, to_action(x))
+            elif _WORKER["body"] == "able":
                 w = _WORKER["walk"].run(start, T, to_gains(x))
                 r = {"time_s": w.time_s, "fell": w.fell, "speed_m_s": w.speed_m_s, "metabolic_J": w.metabolic_J,
                      "distance_m": w.distance_m, "why": w.why}
@@ -187,8 +244,9 @@ def cost(x: np.ndarray) -> tuple[float, list[dict]]:
         cot = r["metabolic_J"] / (mass * r["distance_m"]) if r["distance_m"] > 0.5 and not r["fell"] else 10.0
         c = 100 * (1 - min(r["distance_m"], v * T) / (v * T)) + 10 * r["fell"] + 10 * ev + min(cot, 10.0)
         total += c
-        rows.append({**r, "cost": c, "cot_metabolic_J_kg_m": cot})
-    return total / len(SEEDS), rows
+        rows.append({**r, "cost": c, "cot_metabolic_J_kg_m": cot, "seed": seed,
+                     **({"condition": cond} if cond is not None else {})})
+    return total / len(plan), rows
 
 
 def _check_own(path: Path) -> None:
@@ -211,30 +269,56 @@ def main(argv: list[str] | None = None) -> int:
                     help="a gains file (a best.json or a configs/reflex/*.json) to start from, in place of the "
                          "published gains")
     ap.add_argument("--popsize", type=int, default=None, help="CMA-ES's population (default its own)")
+    ap.add_argument("--battery", default=None,
+                    help="the robustness stage: episodes of this battery's conditions (e.g. reflex_damping)")
+    ap.add_argument("--per-condition", type=int, default=1, help="with --battery: episodes per condition")
+    ap.add_argument("--sigma0", type=float, default=None,
+                    help=f"a new search's first step size, in log ratios (default {SIGMA0})")
     a = ap.parse_args(argv)
     if not (0 < a.minutes <= 600 and 1 <= a.workers <= 64 and 2.0 <= a.seconds <= 60.0 and 0.5 <= a.speed <= 2.0
-            and (a.popsize is None or 4 <= a.popsize <= 200)):
+            and (a.popsize is None or 4 <= a.popsize <= 200) and 1 <= a.per_condition <= 20
+            and (a.sigma0 is None or 0.01 <= a.sigma0 <= 1.0)):
         ap.error("--minutes in (0, 600], --workers in [1, 64], --seconds in [2, 60], --speed in [0.5, 2] m/s, "
-                 "--popsize in [4, 200]")
+                 "--popsize in [4, 200], --per-condition in [1, 20], --sigma0 in [0.01, 1]")
+    if a.battery is not None:
+        from amputee_gym.battery import available
+
+        if a.body != "amputee":
+            ap.error("--battery: the robustness stage tunes the amputee (the batteries walk the muscle walker)")
+        if a.battery not in available():
+            ap.error(f"--battery {a.battery!r}: give one of {available()}")
+        from amputee_gym.battery import load_battery
+
+        env = load_battery(a.battery).env
+        if env.get("person") != "reflex" or env.get("model") != "amputee_walker_muscle":
+            ap.error(f"--battery {a.battery}: its walker is not the reflex person's (its env needs "
+                     "model: amputee_walker_muscle and person: reflex); give reflex_damping")
+        battery_episodes(a.battery, a.per_condition)
+    elif a.per_condition != 1:
+        ap.error("--per-condition: with --battery only")
     a.out.mkdir(parents=True, exist_ok=True)
     state_file, log_file, best_file = a.out / "cma.pkl", a.out / "log.jsonl", a.out / "best.json"
     if state_file.exists():
-        if a.start is not None:
-            raise SystemExit(f"{a.out}: a search to resume; --start sets a new search's first mean: leave it out, or "
-                             "give another OUT_DIR")
+        if a.start is not None or a.sigma0 is not None:
+            raise SystemExit(f"{a.out}: a search to resume; --start and --sigma0 set a new search's first mean and "
+                             "step: leave them out, or give another OUT_DIR")
         _check_own(state_file)
         with open(state_file, "rb") as f:
             st = pickle.load(f)
-        if (st["speed"], st["seconds"], st.get("body", "amputee")) != (a.speed, a.seconds, a.body):
+        if ((st["speed"], st["seconds"], st.get("body", "amputee"), st.get("battery"), st.get("per_condition", 1))
+                != (a.speed, a.seconds, a.body, a.battery, a.per_condition)):
             raise SystemExit(f"{a.out}: a search of the {st.get('body', 'amputee')} body at {st['speed']} m/s and "
-                             f"{st['seconds']} s episodes; give those, or another OUT_DIR")
+                             f"{st['seconds']} s episodes (battery {st.get('battery')}, "
+                             f"{st.get('per_condition', 1)} per condition); give those, or another OUT_DIR")
         es, best, gen = st["es"], st["best"], st["generation"]
         print(f"resuming at generation {gen}", flush=True)
     else:
         opts = {"seed": 1, "verbose": -9, **({"popsize": a.popsize} if a.popsize else {})}
-        es, best, gen = cma.CMAEvolutionStrategy(start_point(a.start, a.body), SIGMA0, opts), None, 0
+        sigma0 = SIGMA0 if a.sigma0 is None else a.sigma0
+        es, best, gen = cma.CMAEvolutionStrategy(start_point(a.start, a.body), sigma0, opts), None, 0
     t_end = time.time() + 60 * a.minutes
-    with mp.get_context("forkserver").Pool(a.workers, initializer=_init, initargs=(a.speed, a.seconds, a.body)) as pool:
+    init = (a.speed, a.seconds, a.body, a.battery, a.per_condition)
+    with mp.get_context("forkserver").Pool(a.workers, initializer=_init, initargs=init) as pool:
         while time.time() < t_end and not es.stop():
             t0 = time.time()
             gen += 1
@@ -247,7 +331,8 @@ def main(argv: list[str] | None = None) -> int:
                 best = {"cost": costs[i], "body": a.body, "gains": to_gains(xs[i]),
                         "damping_action": to_action(xs[i]).tolist() if a.body == "amputee" else None,
                         "episodes": results[i][1], "generation": gen,
-                        "speed_m_s": a.speed, "seconds": a.seconds}
+                        "speed_m_s": a.speed, "seconds": a.seconds, "battery": a.battery,
+                        "per_condition": a.per_condition if a.battery else None}
                 best_file.write_text(json.dumps(best, indent=1))
             line = {"generation": gen, "best_cost": costs[i], "median_cost": float(np.median(costs)),
                     "best_so_far": best["cost"], "sigma": float(es.sigma),
@@ -258,7 +343,7 @@ def main(argv: list[str] | None = None) -> int:
             tmp = state_file.with_suffix(".tmp")
             with open(tmp, "wb") as f:
                 pickle.dump({"es": es, "best": best, "generation": gen, "speed": a.speed, "seconds": a.seconds,
-                             "body": a.body}, f)
+                             "body": a.body, "battery": a.battery, "per_condition": a.per_condition}, f)
             os.chmod(tmp, 0o600)
             tmp.replace(state_file)
     return 0

@@ -319,12 +319,12 @@ def test_the_reflex_persons_battery_walks_the_committed_gains():
     import json
 
     b = bat.load_battery("reflex_damping")
-    committed = json.loads((Path(__file__).resolve().parents[1] / "configs" / "reflex" / "amputee_1.1.json")
+    committed = json.loads((Path(__file__).resolve().parents[1] / "configs" / "reflex" / "amputee_1.1_robust.json")
                            .read_text())["gains"]
     assert b.env["reflex_gains"] == committed
     kw = b.condition_kwargs("slopes", "damping")
     assert (kw["model"], kw["person"], kw["start"]) == ("amputee_walker_muscle", "reflex", "walking")
-    # the walking start leaves the body near x = 4.4 m: every condition's ground is level there
+    # the walking start leaves every contact at x = 4.9-5.0 m: every condition's ground is level there
     for name in b.conditions:
         terrain = b.condition_kwargs(name, "damping").get("terrain")
         assert terrain is None or terrain["flat_until_m"] >= 6.0

@@ -478,29 +478,36 @@ def test_a_walking_start_onto_ground_that_is_not_level_there_is_refused():
 
 @pytest.mark.slow
 def test_the_envs_walking_start_replays_the_recorded_tuning_episodes():
-    """The committed amputee gains carry the two 10 s tuning episodes that chose them
-    (configs/reflex/amputee_1.1.json, search.tuning_episodes: recorded by
-    experiments/tune_reflex.py with the Python muscles' step, before the env had a walking
-    start). The env's ``start="walking"`` on the same seeds walks them again: the distance to
-    1e-4 m and the metabolic energy to 1e-6 of it (the compiled step's roundings grow over
-    the 10 s, to 2e-6 m here)."""
+    """The robustness stage's gains carry the episodes of the candidate that won
+    (configs/reflex/amputee_1.1_robust.json, search.tuning_episodes: recorded by
+    experiments/tune_reflex.py --battery reflex_damping in its workers). The battery's own
+    condition envs, from their walking start, walk three of them again, on level ground, a
+    slope and rough ground: the distance to 1e-6 m and the metabolic energy to 1e-9 of it."""
     import json
     from pathlib import Path
 
+    from amputee_gym.battery import load_battery
     from amputee_gym.env.trunk_walk import AmputeeWalkTrunkEnv
 
-    entry = json.loads((Path(__file__).resolve().parents[1] / "configs" / "reflex" / "amputee_1.1.json").read_text())
+    entry = json.loads((Path(__file__).resolve().parents[1] / "configs" / "reflex" / "amputee_1.1_robust.json")
+                       .read_text())
+    battery = load_battery("reflex_damping")
     act = np.asarray(entry["damping_action"], dtype=np.float32)
-    env = AmputeeWalkTrunkEnv(model="amputee_walker_muscle", action_mode="damping", gait_samples=False,
-                              start="walking", reflex_gains=entry["gains"])
-    for seed, rec in zip((0, 1), entry["search"]["tuning_episodes"]):
+    recorded = {(r["condition"], r["seed"]): r for r in entry["search"]["tuning_episodes"]}
+    for cond, seed in (("level", 0), ("slopes", 1001), ("rough", 2000)):
+        rec = recorded[(cond, seed)]
+        env = AmputeeWalkTrunkEnv(**{**battery.condition_kwargs(cond, "damping"), "reflex_gains": entry["gains"],
+                                     "gait_samples": False})
         env.reset(seed=seed)
         hip = env.body.hip_xy[0]
         x0, e0 = float(env.sim.aux()["q"][hip]), env.sim.state.energy.metabolic
         for _ in range(500):
-            assert not env.step(act)[2], seed
-        assert float(env.sim.aux()["q"][hip]) - x0 == pytest.approx(rec["distance_m"], abs=1e-4)
-        assert env.sim.state.energy.metabolic - e0 == pytest.approx(rec["metabolic_J"], rel=1e-6)
+            if env.step(act)[2]:
+                break
+        assert env.sim.state.t == pytest.approx(rec["time_s"], abs=1e-9), cond
+        assert float(env.sim.aux()["q"][hip]) - x0 == pytest.approx(rec["distance_m"], abs=1e-6), cond
+        assert env.sim.state.energy.metabolic - e0 == pytest.approx(rec["metabolic_J"], rel=1e-9), cond
+        env.close()
 
 
 def test_the_walking_start_hands_over_at_the_sound_legs_heel_strike():
@@ -553,8 +560,8 @@ def test_the_walking_start_is_reached_at_every_speed_node():
 
 
 def test_the_reflex_baseline_walks_the_tunings_episode(tmp_path):
-    """``amputee-gym evaluate reflex`` walks the committed amputee gains with their hydraulic
-    setting from the walking start: its episode is experiments/tune_reflex.py's own on the
+    """``amputee-gym evaluate reflex`` walks the committed amputee gains (by default the
+    robustness stage's) with their hydraulic setting from the walking start: its episode is experiments/tune_reflex.py's own on the
     same seed (that harness carries the start onto the muscle walker itself)."""
     import json
     import sys
@@ -571,7 +578,7 @@ def test_the_reflex_baseline_walks_the_tunings_episode(tmp_path):
     out = tmp_path / "r.json"
     assert main(["reflex", "--episodes", "1", "--seconds", "2", "--json", str(out)]) == 0
     res = json.loads(out.read_text())["summary"]
-    entry = json.loads((root / "configs" / "reflex" / "amputee_1.1.json").read_text())
+    entry = json.loads((root / "configs" / "reflex" / "amputee_1.1_robust.json").read_text())
     env = AmputeeWalkTrunkEnv(model="amputee_walker_muscle", action_mode="damping", gait_samples=False)
     r = T.episode(env, T.walking_state(1.1, 1000), entry["gains"], 2.0, 1000,
                   np.asarray(entry["damping_action"], dtype=np.float32))

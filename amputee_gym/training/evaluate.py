@@ -15,7 +15,7 @@ committed gains; ``--push J`` adds the env's push of J N·s, ``--push-direction`
 forward, backward or random; ``--slope`` walks it on a slope rising from x = 0.3 m),
 ``reflex`` (the reflex person of ``amputee_gym/control/reflex.py`` walking the muscle
 walker from its walking start at ``--speed``, with the gains and the hydraulic setting of
-``--gains FILE``, default ``configs/reflex/amputee_1.1.json``; ``--slope`` rises after 6 m
+``--gains FILE``, default ``configs/reflex/amputee_1.1_robust.json``; ``--slope`` rises after 6 m
 of level ground, ``--push`` as for ``scripted``), ``passive`` (zero torque, nominal damping), ``best_fixed_damping`` (the
 best constant damping of a grid, chosen on the same seeds), ``pd_hip`` (a scripted PD
 hip swing), ``powered_gait`` (the periodic hip-torque gait of
@@ -111,8 +111,8 @@ from amputee_gym.training.runs import (  # noqa: F401  (the run-folder API, name
 
 _finite = json_safe
 BASELINES = ("passive", "best_fixed_damping", "pd_hip", "powered_gait", "scripted", "reflex")
-#: the reflex baseline's gains file by default: the amputee's tuned set at 1.1 m/s
-REFLEX_GAINS = Path(__file__).resolve().parents[2] / "configs" / "reflex" / "amputee_1.1.json"
+#: the reflex baseline's gains file by default: the amputee's set at 1.1 m/s after the robustness stage
+REFLEX_GAINS = Path(__file__).resolve().parents[2] / "configs" / "reflex" / "amputee_1.1_robust.json"
 #: the periodic powered gait the ``powered_gait`` baseline plays (scripts/powered_gait.py)
 POWERED_GAIT = Path(__file__).resolve().parents[1] / "gaits" / "amputee_walker_powered.json"
 
@@ -382,7 +382,7 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
     ap.add_argument("--push", type=float, default=None, metavar="J",
                     help="the scripted or reflex baseline's push [N·s] (the trunk env's push argument)")
     ap.add_argument("--gains", default=None, metavar="FILE",
-                    help="the reflex baseline's gains file (default configs/reflex/amputee_1.1.json)")
+                    help="the reflex baseline's gains file (default configs/reflex/amputee_1.1_robust.json)")
     ap.add_argument("--push-direction", choices=("forward", "backward", "random"), default="random",
                     help="the push's direction; default random (drawn per episode)")
     ap.add_argument("--battery", default=None, metavar="NAME",
