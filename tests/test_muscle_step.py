@@ -167,3 +167,14 @@ def test_the_compiled_step_is_refused_where_it_does_not_take_the_units():
     assert not sim.muscles.compilable and not sim.muscles.compiled
     with pytest.raises(ValueError, match="compiled_form"):
         sim.muscles.compiled = True
+
+
+def test_a_state_of_float32_parameters_steps_as_its_float64_copy(walk):
+    """The compiled step reads and writes doubles: parameters restored as float32 (rounded)
+    step as their float64 copy does, and come back as float64."""
+    compiled = _pair(walk)[0]
+    p32 = np.array(walk.sim.state.p, dtype=np.float32)
+    s32, s64 = _State(p32), _State(p32.astype(np.float64))
+    e32 = compiled.advance(s32, 2e-3, walk.sim.aux())
+    e64 = compiled.advance(s64, 2e-3, walk.sim.aux())
+    assert s32.p.dtype == np.float64 and np.array_equal(s32.p, s64.p) and e32 == e64

@@ -179,7 +179,7 @@ class Muscles:
         if not (h > 0.0 and np.isfinite(h)):
             raise ValueError(f"the muscles' step: h = {h!r} must be a positive number of seconds")
         raw = aux["raw"]
-        p = s.p.copy()
+        p = np.array(s.p, dtype=float)  # the C step reads and writes doubles, whatever a restored state held
         u = np.ascontiguousarray(p[self._i_u])
         a = np.ascontiguousarray(p[self._i_a])
         l_m = np.ascontiguousarray(p[self._i_l])
