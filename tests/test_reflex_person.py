@@ -395,10 +395,11 @@ def test_a_walking_start_carries_the_contacts_stick_slip_state():
 
 
 @pytest.mark.slow
-def test_the_tuned_amputee_walks_from_starts_it_was_not_tuned_on():
-    """The committed gains and hydraulic setting (configs/reflex/amputee_1.1.json,
-    experiments/tune_reflex.py --body amputee) walk 10 s from the first two held-out starts
-    (seeds 1000 and 1001; docs/results.md §19 has all twenty)."""
+@pytest.mark.parametrize("name, speed", [("amputee_1.1", 1.1), ("amputee_1.1_robust", 1.1), ("amputee_1.3", 1.3)])
+def test_the_tuned_amputee_walks_from_starts_it_was_not_tuned_on(name, speed):
+    """Each committed gain set with its hydraulic setting (configs/reflex/NAME.json,
+    experiments/tune_reflex.py --body amputee) walks 10 s from the first two held-out starts
+    (seeds 1000 and 1001; docs/results.md §19 has all twenty), within 0.1 m/s of its node."""
     import json
     import sys
     from pathlib import Path
@@ -409,12 +410,13 @@ def test_the_tuned_amputee_walks_from_starts_it_was_not_tuned_on():
 
     from amputee_gym.env.trunk_walk import AmputeeWalkTrunkEnv
 
-    entry = json.loads((root / "configs" / "reflex" / "amputee_1.1.json").read_text())
+    entry = json.loads((root / "configs" / "reflex" / f"{name}.json").read_text())
+    assert entry["speed_m_s"] == speed
     env = AmputeeWalkTrunkEnv(model="amputee_walker_muscle", action_mode="damping", gait_samples=False)
     action = np.asarray(entry["damping_action"], dtype=np.float32)
     for seed in (1000, 1001):
-        r = T.episode(env, T.walking_state(1.1, seed), entry["gains"], 10.0, seed, action)
-        assert not r["fell"] and r["speed_m_s"] > 0.9, (seed, r)
+        r = T.episode(env, T.walking_state(speed, seed), entry["gains"], 10.0, seed, action)
+        assert not r["fell"] and abs(r["speed_m_s"] - speed) < 0.1, (seed, r)
 
 
 def test_the_envs_walking_start_is_the_tunings_bit_for_bit():
